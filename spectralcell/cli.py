@@ -1,0 +1,146 @@
+"""The ``spectralcell`` command.
+
+    spectralcell list [SETUP]
+    spectralcell run SETUP [--grid N] [--set NAME=VALUE ...] [--out PATH]
+                           [--png PATH | --no-png] [--overwrite] [--no-progress]
+
+Errors in the input (unknown set-ups or parameters, bad values) are printed
+without a traceback and exit with status 2.
+"""
+
+from __future__ import annotations
+
+import argparse
+import logging
+import sys
+from pathlib import Path
+
+from . import __version__, setups
+
+
+class UsageError(Exception):
+    """A user error: printed plainly, exit status 2."""
+
+
+def _parse_settings(setup: str, items: list[str]) -> dict:
+    declared = setups.parameters(setup)
+    values = {}
+    for item in items:
+        if "=" not in item:
+            raise UsageError(f"--set {item!r}: expected NAME=VALUE")
+        name, text = (s.strip() for s in item.split("=", 1))
+        if name not in declared:
+            raise UsageError(f"unknown parameter {name!r} for set-up {setup!r}; valid: "
+                             f"{', '.join(sorted(declared))}")
+        try:
+            values[name] = declared[name].parse(text)
+        except (ValueError, TypeError) as error:
+            raise UsageError(str(error)) from None
+    return values
+
+
+def _command_list(args) -> int:
+    names = [args.setup] if args.setup else setups.names()
+    for name in names:
+        if name not in setups.REGISTRY:
+            raise UsageError(f"unknown set-up {name!r}; valid: {', '.join(setups.names())}")
+        _, declared, summary = setups.REGISTRY[name]
+        print(f"{name}: {summary}")
+        if args.setup:
+            for parameter in declared.values():
+                print(f"    {parameter.describe()}")
+    if not args.setup:
+        print("\n`spectralcell list SETUP` shows a set-up's parameters.")
+    return 0
+
+
+def _command_run(args) -> int:
+    if args.setup not in setups.REGISTRY:
+        raise UsageError(f"unknown set-up {args.setup!r}; valid: {', '.join(setups.names())}")
+    values = _parse_settings(args.setup, args.set or [])
+    if args.grid is not None:
+        try:
+            values["grid"] = setups.parameters(args.setup)["grid"].validate(args.grid)
+        except (ValueError, TypeError) as error:
+            raise UsageError(str(error)) from None
+    out = Path(args.out or f"{args.setup}.nc")
+    png = None if args.no_png else Path(args.png or out.with_suffix(".png"))
+    for path in (out, png):
+        if path is not None and path.exists() and not args.overwrite:
+            raise UsageError(f"{path} exists; pass --overwrite to replace it")
+    try:
+        run = setups.get(args.setup)(**values)
+    except (ValueError, TypeError) as error:
+        raise UsageError(str(error)) from None
+    print(f"running {run!r}", file=sys.stderr)
+    progress = False if args.no_progress else None
+    from .io import write_netcdf
+    from .setups.base import RunFailed
+
+    try:
+        dataset = run.execute(progress=progress)
+    except RunFailed as failure:
+        write_netcdf(failure.dataset, out, overwrite=args.overwrite)
+        print(f"spectralcell: error: {failure}\nthe last good state is saved in {out}",
+              file=sys.stderr)
+        return 1
+    write_netcdf(dataset, out, overwrite=args.overwrite)
+    print(f"wrote {out}")
+    if png is not None:
+        from .plot import save_figure
+
+        save_figure(dataset, png)
+        print(f"wrote {png}")
+    for name in ("edge_displacement_error", "equilibrium_cell_radius", "steps", "wall_time"):
+        if name in dataset:
+            var = dataset[name]
+            print(f"  {name} = {float(var):.6g} {var.attrs.get('units', '')}".rstrip())
+    return 0
+
+
+def build_parser() -> argparse.ArgumentParser:
+    parser = argparse.ArgumentParser(
+        prog="spectralcell",
+        description="Elastic two-phase-field mechanics of cells with a nucleus "
+                    "(pseudo-spectral, semi-implicit).")
+    parser.add_argument("--version", action="version", version=f"spectralcell {__version__}")
+    parser.add_argument("-v", "--verbose", action="store_true", help="log progress details")
+    commands = parser.add_subparsers(dest="command", required=True, metavar="COMMAND")
+    listing = commands.add_parser("list", help="list set-ups, or one set-up's parameters",
+                                  description="List the reference set-ups, or the parameters "
+                                              "(defaults, units, ranges) of one.")
+    listing.add_argument("setup", nargs="?", help="a set-up name")
+    listing.set_defaults(handler=_command_list)
+    run = commands.add_parser("run", help="run a set-up, write netCDF and PNG",
+                              description="Run a reference set-up and write its dataset "
+                                          "(netCDF) and figure (PNG).")
+    run.add_argument("setup", help=f"set-up name ({', '.join(setups.names())})")
+    run.add_argument("--grid", type=int, help="grid points per side")
+    run.add_argument("--set", action="append", metavar="NAME=VALUE",
+                     help="set a parameter (repeatable); see `spectralcell list SETUP`")
+    run.add_argument("--out", help="netCDF path (default: SETUP.nc)")
+    run.add_argument("--png", help="figure path (default: OUT with .png)")
+    run.add_argument("--no-png", action="store_true", help="do not draw the figure")
+    run.add_argument("--overwrite", action="store_true", help="replace existing files")
+    run.add_argument("--no-progress", action="store_true", help="no progress bar")
+    run.set_defaults(handler=_command_run)
+    return parser
+
+
+def main(argv=None) -> int:
+    parser = build_parser()
+    args = parser.parse_args(argv)
+    logging.basicConfig(level=logging.INFO if args.verbose else logging.WARNING,
+                        format="%(levelname)s %(name)s: %(message)s")
+    try:
+        return args.handler(args)
+    except UsageError as error:
+        print(f"spectralcell: error: {error}", file=sys.stderr)
+        return 2
+    except FileExistsError as error:
+        print(f"spectralcell: error: {error}", file=sys.stderr)
+        return 2
+
+
+if __name__ == "__main__":  # pragma: no cover
+    sys.exit(main())

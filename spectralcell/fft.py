@@ -1,0 +1,173 @@
+"""FFT engine: planned real-to-complex transforms of periodic 2D fields.
+
+Two back ends share one interface:
+
+``"pyfftw"``
+    Planned FFTW transforms (:mod:`pyfftw.builders`) on SIMD-aligned buffers.
+    Plans are cached per (shape, batch, threads, planner effort) for the
+    lifetime of the process, and FFTW's own wisdom accumulates in the process
+    too, so a second engine or a second run of the same size plans instantly.
+    :func:`export_wisdom` / :func:`import_wisdom` carry wisdom across
+    processes.
+``"scipy"``
+    :mod:`scipy.fft` (pocketfft) with the same number of worker threads; the
+    fallback when pyfftw cannot be imported.
+
+``backend="auto"`` picks pyfftw when it imports and scipy otherwise.
+Both compute the unnormalised forward transform and the normalised inverse
+(numpy's ``rfft2``/``irfft2`` convention), so results agree to round-off.
+"""
+
+from __future__ import annotations
+
+import logging
+import threading
+
+import numpy as np
+import scipy.fft
+
+logger = logging.getLogger(__name__)
+
+try:  # pragma: no cover - exercised where pyfftw is installed
+    import pyfftw
+    import pyfftw.builders
+
+    HAVE_PYFFTW = True
+except ImportError:  # pragma: no cover
+    pyfftw = None
+    HAVE_PYFFTW = False
+
+BACKENDS = ("auto", "pyfftw", "scipy")
+PLANNER_EFFORTS = ("FFTW_ESTIMATE", "FFTW_MEASURE", "FFTW_PATIENT", "FFTW_EXHAUSTIVE")
+
+_plan_cache: dict[tuple, object] = {}
+_plan_lock = threading.Lock()
+# One lock per cached plan: engines of one shape share a plan and its buffers,
+# so filling the input, executing and copying the output must not interleave.
+_run_locks: dict[tuple, threading.Lock] = {}
+
+
+def available_backends() -> tuple[str, ...]:
+    """Names of the FFT back ends that work in this Python environment."""
+    return ("pyfftw", "scipy") if HAVE_PYFFTW else ("scipy",)
+
+
+def export_wisdom():
+    """Return FFTW's accumulated wisdom (bytes tuple), or ``None`` without pyfftw."""
+    return pyfftw.export_wisdom() if HAVE_PYFFTW else None
+
+
+def import_wisdom(wisdom) -> bool:
+    """Load FFTW wisdom exported by :func:`export_wisdom` in another process."""
+    if not HAVE_PYFFTW or wisdom is None:
+        return False
+    return all(pyfftw.import_wisdom(wisdom))
+
+
+class FFTEngine:
+    """Real 2D FFTs over the last two axes of arrays of one grid shape.
+
+    Parameters
+    ----------
+    shape : tuple of int
+        Real-space shape ``(ny, nx)`` of the grid.
+    backend : {"auto", "pyfftw", "scipy"}
+        Transform library; "auto" prefers pyfftw.
+    threads : int
+        Threads per transform (>= 1).
+    planner_effort : str
+        FFTW planner flag (pyfftw only), one of ``PLANNER_EFFORTS``.
+
+    Notes
+    -----
+    ``forward(a)`` returns ``rfft2(a)`` of shape ``(..., ny, nx//2 + 1)`` and
+    ``inverse(a_hat)`` returns ``irfft2(a_hat, s=(ny, nx))``. Leading axes are
+    a batch: a stack of ``m`` fields costs ``m`` FFTs but runs as one planned
+    call. Returned arrays are fresh (never a view of an internal buffer).
+    """
+
+    def __init__(self, shape, backend: str = "auto", threads: int = 1,
+                 planner_effort: str = "FFTW_MEASURE"):
+        try:
+            given = tuple(shape)
+            shape = tuple(int(n) for n in given)
+            integral = all(n == m for n, m in zip(given, shape))
+        except (TypeError, ValueError):
+            given, shape, integral = shape, (), False
+        if len(shape) != 2 or not integral or min(shape) < 2:
+            raise ValueError(f"shape = {given!r} must be two integer grid sizes >= 2")
+        if backend not in BACKENDS:
+            raise ValueError(f"backend = {backend!r} is not one of {BACKENDS}")
+        if isinstance(threads, bool) or not isinstance(threads, (int, np.integer)) or threads < 1:
+            raise ValueError(f"threads = {threads!r} must be an integer >= 1")
+        if planner_effort not in PLANNER_EFFORTS:
+            raise ValueError(f"planner_effort = {planner_effort!r} is not one of {PLANNER_EFFORTS}")
+        if backend == "auto":
+            backend = "pyfftw" if HAVE_PYFFTW else "scipy"
+        elif backend == "pyfftw" and not HAVE_PYFFTW:
+            raise ValueError("backend = 'pyfftw' requested but pyfftw cannot be imported; "
+                             "install pyfftw or use backend='scipy'")
+        self.shape = shape
+        self.spectral_shape = (shape[0], shape[1] // 2 + 1)
+        self.backend = backend
+        self.threads = int(threads)
+        self.planner_effort = planner_effort
+
+    def __repr__(self):
+        return (f"FFTEngine(shape={self.shape}, backend={self.backend!r}, "
+                f"threads={self.threads})")
+
+    # -- pyfftw plans -----------------------------------------------------
+    def _plan(self, direction: str, batch: tuple):
+        key = (direction, self.shape, batch, self.threads, self.planner_effort)
+        plan = _plan_cache.get(key)
+        if plan is None:
+            with _plan_lock:
+                plan = _plan_cache.get(key)
+                if plan is None:
+                    if direction == "forward":
+                        buffer = pyfftw.empty_aligned(batch + self.shape, dtype="float64")
+                        buffer[...] = 0.0
+                        plan = pyfftw.builders.rfftn(
+                            buffer, axes=(-2, -1), threads=self.threads,
+                            planner_effort=self.planner_effort,
+                            auto_align_input=True, auto_contiguous=True)
+                    else:
+                        buffer = pyfftw.empty_aligned(batch + self.spectral_shape,
+                                                      dtype="complex128")
+                        buffer[...] = 0.0
+                        plan = pyfftw.builders.irfftn(
+                            buffer, s=self.shape, axes=(-2, -1), threads=self.threads,
+                            planner_effort=self.planner_effort,
+                            auto_align_input=True, auto_contiguous=True)
+                    _run_locks[key] = threading.Lock()
+                    _plan_cache[key] = plan
+                    logger.debug("planned %s FFT %s batch %s", direction, self.shape, batch)
+        return plan, _run_locks[key]
+
+    # -- public -----------------------------------------------------------
+    def forward(self, field: np.ndarray) -> np.ndarray:
+        """Unnormalised real-to-complex transform over the last two axes."""
+        field = np.asarray(field, dtype=np.float64)
+        if field.shape[-2:] != self.shape:
+            raise ValueError(f"field shape {field.shape} does not end in grid shape {self.shape}")
+        if self.backend == "scipy":
+            return scipy.fft.rfft2(field, workers=self.threads)
+        plan, lock = self._plan("forward", field.shape[:-2])
+        with lock:
+            plan.input_array[...] = field
+            return plan().copy()
+
+    def inverse(self, field_hat: np.ndarray) -> np.ndarray:
+        """Normalised complex-to-real transform over the last two axes."""
+        field_hat = np.asarray(field_hat, dtype=np.complex128)
+        if field_hat.shape[-2:] != self.spectral_shape:
+            raise ValueError(f"spectral shape {field_hat.shape} does not end in "
+                             f"{self.spectral_shape}")
+        if self.backend == "scipy":
+            return scipy.fft.irfft2(field_hat, s=self.shape, workers=self.threads)
+        plan, lock = self._plan("inverse", field_hat.shape[:-2])
+        # c2r transforms destroy their input: always copy into the plan's buffer.
+        with lock:
+            plan.input_array[...] = field_hat
+            return plan().copy()

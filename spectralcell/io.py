@@ -1,0 +1,103 @@
+"""Datasets and files: ``to_dataset()`` and netCDF writing per the output
+contract of DESIGN.md.
+
+Every variable carries ``units`` and ``long_name``; the global attributes
+carry ``Conventions``, ``title``, ``setup``, ``spectralcell_version``,
+``fft_backend``, ``geometry`` and ``parameters`` (JSON of every parameter,
+enough to rebuild the run with :func:`spectralcell.setups.from_dataset`).
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import tempfile
+from pathlib import Path
+
+import numpy as np
+import xarray as xr
+
+from . import __version__, units
+
+FIELD_LONG_NAMES = {
+    "rho": ("cell phase field ρ", "1"),
+    "psi": ("nucleus phase field ψ", "1"),
+}
+
+
+def field_dataset(state, model, stress_trace=None) -> xr.Dataset:
+    """The fields of one state on the grid's coordinates (no time axis)."""
+    grid, geometry = model.grid, model.geometry
+    dims = geometry.dims
+    coords = {dims[0]: (dims[0], grid.y, {"units": units.LENGTH, "long_name": dims[0]}),
+              dims[1]: (dims[1], grid.x, {"units": units.LENGTH, "long_name": dims[1]})}
+    data = {}
+    for name, (long_name, unit) in FIELD_LONG_NAMES.items():
+        data[name] = (dims, getattr(state, name), {"units": unit, "long_name": long_name})
+    for component, name in enumerate(geometry.displacement_names):
+        data[name] = (dims, state.displacement[component],
+                      {"units": units.LENGTH, "long_name": f"displacement {name}"})
+    if stress_trace is None:
+        stress_trace = model.stress_trace(state.rho, state.psi, state.displacement)
+    data["stress_trace"] = (dims, stress_trace, {
+        "units": units.stress_unit(geometry.name),
+        "long_name": "trace of the phase-field stress tr Σ (incl. active stress)"})
+    return xr.Dataset(data, coords=coords)
+
+
+def global_attributes(*, title, setup, model, parameters: dict) -> dict:
+    """Global attributes of the output contract."""
+    return {
+        "Conventions": "CF-1.10",
+        "title": title,
+        "setup": setup,
+        "spectralcell_version": __version__,
+        "fft_backend": model.fft.backend,
+        "geometry": model.geometry.name,
+        "parameters": json.dumps(parameters, sort_keys=True, default=_json_default),
+    }
+
+
+def _json_default(value):
+    if isinstance(value, (np.floating, np.integer)):
+        return value.item()
+    if isinstance(value, np.ndarray):
+        return value.tolist()
+    raise TypeError(f"{value!r} is not JSON serialisable")
+
+
+def parameters_of(dataset: xr.Dataset) -> dict:
+    """The ``parameters`` attribute of a result, decoded."""
+    try:
+        return json.loads(dataset.attrs["parameters"])
+    except KeyError:
+        raise ValueError("dataset has no 'parameters' attribute: not a spectralcell result") \
+            from None
+
+
+def write_netcdf(dataset: xr.Dataset, path, overwrite: bool = False) -> Path:
+    """Write ``dataset`` to ``path`` atomically (temporary file + rename).
+
+    Raises FileExistsError when ``path`` exists and ``overwrite`` is False,
+    so results are never replaced silently; a failed write leaves any
+    previous file untouched.
+    """
+    path = Path(path)
+    if path.exists() and not overwrite:
+        raise FileExistsError(f"{path} exists; pass overwrite=True (CLI: --overwrite) "
+                              "to replace it")
+    path.parent.mkdir(parents=True, exist_ok=True)
+    handle, temporary = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp",
+                                         dir=path.parent)
+    os.close(handle)
+    try:
+        encoding = {name: {"zlib": True, "complevel": 4}
+                    for name, var in dataset.data_vars.items()
+                    if var.dtype.kind == "f" and var.ndim >= 2}
+        dataset.to_netcdf(temporary, engine="netcdf4", format="NETCDF4", encoding=encoding)
+        os.replace(temporary, path)
+    except BaseException:
+        if os.path.exists(temporary):
+            os.remove(temporary)
+        raise
+    return path

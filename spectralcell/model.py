@@ -1,0 +1,269 @@
+"""The two-phase-field cell model: the explicit right-hand side N and the
+implicit linear operator L of the semi-implicit split.
+
+Mechanics (MODEL.md): ξ ∂t u = ∇·Σ + F_tot with
+
+    Σ = [h(ρ) − h(ψ)] σ^C + h(ψ) σ^N + [h(ρ) − f h(ψ)] σ0 d 1,
+    F_tot = Σ_i F_i − γ (1 − h(ρ)) u.
+
+Writing the u-linear forces as −K(x) u, the mechanics is linear in u for
+frozen phase fields:
+
+    ξ ∂t u = −A'(ρ, ψ) u + b(ρ, ψ),   A' u = K u − ∇·(C(x) : ε(u)),
+    b = ∇·Σ_act + Σ_i F_i^explicit.
+
+A' is symmetric positive semi-definite. Its constant-coefficient version
+A'_ref (moduli λ_ref, μ_ref, spring K_ref) is diagonal in Fourier space (a
+2×2 block per wavevector), which is what the steppers invert.
+
+Phase fields, φ ∈ {ρ, ψ}:
+
+    ∂t φ = D Δφ + D (n·H·n − Δφ) − c g'(φ) − v·∇φ,
+
+where D κ|∇φ| = D (n·H·n − Δφ) is the curvature compensation in its stable
+Hessian form (n = ∇φ/|∇φ|, H the Hessian) and v = ∂t u the material
+velocity. D Δφ is the implicit part L, the rest the explicit part N.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from . import operators
+from .fft import FFTEngine
+from .forces import ForceTerm, Suppression
+from .geometry import Geometry
+from .grid import Grid
+from .params import Cell, Numerics
+
+
+def interpolation(phi):
+    """h(φ) = φ²(3 − 2φ)."""
+    return phi * phi * (3.0 - 2.0 * phi)
+
+
+def interpolation_derivative(phi):
+    """h'(φ) = 6φ(1 − φ)."""
+    return 6.0 * phi * (1.0 - phi)
+
+
+def double_well_derivative(phi):
+    """g'(φ) = 2φ(1 − φ)(1 − 2φ) of g(φ) = φ²(1 − φ)²."""
+    return 2.0 * phi * (1.0 - phi) * (1.0 - 2.0 * phi)
+
+
+@dataclass
+class Fields:
+    """Phase fields and what the force terms and the mechanics need of them.
+
+    Gradients are ``(2, ny, nx)`` arrays (x, y components), 1/µm; the
+    Hessians ``(3, ny, nx)`` arrays ``(xx, yy, xy)``, 1/µm².
+    """
+
+    rho: np.ndarray
+    psi: np.ndarray
+    rho_hat: np.ndarray
+    psi_hat: np.ndarray
+    grad_rho: np.ndarray
+    grad_psi: np.ndarray
+    hessian_rho: np.ndarray
+    hessian_psi: np.ndarray
+
+    def __post_init__(self):
+        self.h_rho = interpolation(self.rho)
+        self.h_psi = interpolation(self.psi)
+
+
+@dataclass
+class Mechanics:
+    """Coefficient fields of the mechanics for frozen phase fields.
+
+    ``shear_modulus`` μ(x) and ``lame_lambda`` λ(x) in nN/µm (plane stress),
+    ``stiffness`` K(x) in nN/µm³, ``active_stress`` s(x) = [h(ρ) − f h(ψ)] σ0 d
+    in nN/µm, ``explicit_force`` the u-independent force density or None.
+    """
+
+    shear_modulus: np.ndarray
+    lame_lambda: np.ndarray
+    stiffness: np.ndarray
+    active_stress: np.ndarray
+    explicit_force: np.ndarray | None
+
+
+class Model:
+    """Geometry + materials + active stress + force terms on a grid.
+
+    Parameters
+    ----------
+    grid : Grid
+    cell : Cell
+        Materials and phase-field parameters.
+    geometry : Geometry
+    forces : list of ForceTerm
+        The terms of F; a :class:`~spectralcell.forces.Suppression` with
+        ``cell.suppression`` is added unless one is given.
+    numerics : Numerics
+        Used for the FFT engine choice.
+    """
+
+    def __init__(self, grid: Grid, cell: Cell, geometry: Geometry, forces=(),
+                 numerics: Numerics | None = None):
+        numerics = numerics or Numerics()
+        self.grid, self.cell, self.geometry = grid, cell, geometry
+        self.forces = list(forces)
+        for term in self.forces:
+            if not isinstance(term, ForceTerm):
+                raise TypeError(f"forces entry {term!r} is not a ForceTerm")
+        if not any(isinstance(term, Suppression) for term in self.forces):
+            self.forces.append(Suppression(cell.suppression))
+        self.fft = FFTEngine(grid.shape, numerics.fft_backend, numerics.fft_threads)
+        self.lame_cytoplasm = geometry.lame(cell.cytoplasm, cell.thickness)
+        self.lame_nucleus = geometry.lame(cell.nucleus, cell.thickness)
+        self.active_stress_scale = cell.active_stress * (
+            cell.thickness if geometry.name == "plane-stress" else 1.0)
+        # regularisation of |∇φ| in n = ∇φ/|∇φ|, 1/µm²
+        self._gradient_floor = (1e-6 / cell.interface_width) ** 2
+
+    def __repr__(self):
+        forces = ", ".join(type(f).__name__ for f in self.forces)
+        return (f"Model({self.geometry.name}, {self.grid!r}, E_C = "
+                f"{self.cell.cytoplasm.youngs_modulus:g} kPa, E_N = "
+                f"{self.cell.nucleus.youngs_modulus:g} kPa, forces: {forces})")
+
+    # -- phase fields ------------------------------------------------------
+    def fields(self, rho, psi) -> Fields:
+        """Transforms and derivatives of the phase fields (12 FFTs)."""
+        grid, fft = self.grid, self.fft
+        hats = fft.forward(np.stack([rho, psi]))
+        derivatives = fft.inverse(np.concatenate([
+            operators.gradient(hats[0], grid), operators.gradient(hats[1], grid),
+            operators.hessian(hats[0], grid), operators.hessian(hats[1], grid)]))
+        return Fields(rho, psi, hats[0], hats[1], derivatives[0:2], derivatives[2:4],
+                      derivatives[4:7], derivatives[7:10])
+
+    def curvature_compensation(self, grad, hessian):
+        """n·H·n − Δφ = κ|∇φ| (1/µm²), n = ∇φ/|∇φ| regularised where ∇φ ≈ 0."""
+        gx, gy = grad
+        gx2, gy2 = gx * gx, gy * gy
+        normal_second = (gx2 * hessian[0] + gy2 * hessian[1] + 2.0 * gx * gy * hessian[2]) / (
+            gx2 + gy2 + self._gradient_floor)
+        return normal_second - hessian[0] - hessian[1]
+
+    def phase_field_explicit(self, phi, grad, hessian, velocity):
+        """Explicit part N of ∂t φ, 1/s.
+
+        N = D (n·H·n − Δφ) − c g'(φ) − v·∇φ.
+        """
+        cell = self.cell
+        advection = velocity[0] * grad[0] + velocity[1] * grad[1]
+        return (cell.diffusion * self.curvature_compensation(grad, hessian)
+                - cell.well_depth * double_well_derivative(phi) - advection)
+
+    # -- mechanics ---------------------------------------------------------
+    def mechanics(self, fields: Fields) -> Mechanics:
+        """Coefficient fields of the mechanics for the current phase fields."""
+        h_rho, h_psi = fields.h_rho, fields.h_psi
+        cytoplasm_weight = h_rho - h_psi
+        (lam_c, mu_c), (lam_n, mu_n) = self.lame_cytoplasm, self.lame_nucleus
+        stiffness = np.zeros(self.grid.shape)
+        explicit = None
+        for term in self.forces:
+            k = term.stiffness(fields)
+            if k is not None:
+                stiffness = stiffness + k
+            f = term.force(fields)
+            if f is not None:
+                explicit = f if explicit is None else explicit + f
+        active = (h_rho - self.cell.nucleus_contraction * h_psi) * self.active_stress_scale
+        return Mechanics(cytoplasm_weight * mu_c + h_psi * mu_n,
+                         cytoplasm_weight * lam_c + h_psi * lam_n,
+                         stiffness, active, explicit)
+
+    def stress(self, strain, mechanics: Mechanics, active=True):
+        """Σ components ``(xx, yy, xy)`` from real strain components.
+
+        σ = 2 μ ε + λ tr(ε) 1, plus the active part s 1 when ``active``.
+        """
+        mu, lam = mechanics.shear_modulus, mechanics.lame_lambda
+        trace_term = lam * (strain[0] + strain[1])
+        if active:
+            trace_term = trace_term + mechanics.active_stress
+        return np.stack([2.0 * mu * strain[0] + trace_term,
+                         2.0 * mu * strain[1] + trace_term,
+                         2.0 * mu * strain[2]])
+
+    def stress_divergence(self, displacement_hat, mechanics: Mechanics, active=True):
+        """∇·Σ(u) in real space (8 FFTs) and the real strain used."""
+        grid, fft = self.grid, self.fft
+        strain = fft.inverse(self.geometry.strain(displacement_hat, grid))
+        stress_hat = fft.forward(self.stress(strain, mechanics, active))
+        return fft.inverse(self.geometry.stress_divergence(stress_hat, grid)), strain
+
+    def force_residual(self, displacement, displacement_hat, mechanics: Mechanics):
+        """Force imbalance ∇·Σ + F_tot at u (nN/µm³), i.e. ξ ∂t u."""
+        divergence, _ = self.stress_divergence(displacement_hat, mechanics)
+        residual = divergence - mechanics.stiffness * displacement
+        if mechanics.explicit_force is not None:
+            residual = residual + mechanics.explicit_force
+        return residual
+
+    def driving_force(self, fields: Fields, mechanics: Mechanics):
+        """The u-independent force density b = ∇s + F_explicit (pointwise chain
+        rule, used to normalise residuals)."""
+        scale, f = self.active_stress_scale, self.cell.nucleus_contraction
+        drive = scale * (interpolation_derivative(fields.rho) * fields.grad_rho
+                         - f * interpolation_derivative(fields.psi) * fields.grad_psi)
+        if mechanics.explicit_force is not None:
+            drive = drive + mechanics.explicit_force
+        return drive
+
+    def apply_operator(self, displacement, displacement_hat, mechanics: Mechanics, mass):
+        """(mass + K) u − ∇·(C:ε(u)), the implicit mechanics operator A."""
+        divergence, _ = self.stress_divergence(displacement_hat, mechanics, active=False)
+        return (mass + mechanics.stiffness) * displacement - divergence
+
+    def reference_moduli(self, mechanics: Mechanics, factor: float = 0.55):
+        """Constant reference (λ_ref, μ_ref, K_ref) of the Fourier-space operator.
+
+        The constant-reference scheme is stable when the reference is at least
+        half the largest real value of each coefficient (then A ≤ 2 A_ref);
+        ``factor`` = 0.55 keeps a margin.
+        """
+        (lam_c, mu_c), (lam_n, mu_n) = self.lame_cytoplasm, self.lame_nucleus
+        return (factor * max(lam_c, lam_n, 0.0), factor * max(mu_c, mu_n),
+                factor * float(np.max(mechanics.stiffness)))
+
+    def reference_inverse(self, vector_hat, mass, lam_ref, mu_ref, k_ref):
+        """Apply (mass + K_ref − ∇·C_ref:∇)⁻¹ to vector coefficients.
+
+        For isotropic constant moduli the operator at wavevector k is
+        m 1 + μ|k|² 1 + (λ + μ) k kᵀ with m = mass + K_ref, whose inverse is
+        (1 − k̂k̂ᵀ)/(m + μ|k|²) + k̂k̂ᵀ/(m + (λ + 2μ)|k|²).
+        """
+        grid = self.grid
+        kx, ky = grid.kx_derivative, grid.ky_derivative
+        k2 = kx * kx + ky * ky
+        m = mass + k_ref
+        transverse = 1.0 / (m + mu_ref * k2)
+        longitudinal = 1.0 / (m + (lam_ref + 2.0 * mu_ref) * k2)
+        with np.errstate(divide="ignore", invalid="ignore"):
+            projection = np.where(k2 > 0, (kx * vector_hat[0] + ky * vector_hat[1]) / k2, 0.0)
+        difference = (longitudinal - transverse) * projection
+        return np.stack([transverse * vector_hat[0] + difference * kx,
+                         transverse * vector_hat[1] + difference * ky])
+
+    # -- diagnostics on the model ------------------------------------------
+    def stress_trace(self, rho, psi, displacement):
+        """tr Σ (in-plane trace, incl. the active part), nN/µm in plane stress."""
+        fields = self.fields(rho, psi)
+        mechanics = self.mechanics(fields)
+        strain = self.fft.inverse(self.geometry.strain(self.fft.forward(displacement), self.grid))
+        stress = self.stress(strain, mechanics)
+        return stress[0] + stress[1]
+
+    def cell_numerics_attrs(self) -> dict:
+        return {"geometry": self.geometry.name, "grid": self.grid.to_dict(),
+                "cell": self.cell.to_attrs(),
+                "forces": {term.name: term.to_attrs() for term in self.forces}}

@@ -1,0 +1,246 @@
+"""Frozen parameter dataclasses with units, validation and attribute round trips.
+
+Every field carries its unit and allowed range in ``dataclasses.field``
+metadata. Constructors validate (ValueError/TypeError naming the parameter,
+the value, its unit and the allowed range); :meth:`to_attrs` returns a
+JSON-ready dict and :meth:`from_attrs` rebuilds the same object.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from . import units
+
+
+def _param(default, unit, low=None, high=None, low_open=False, high_open=False, doc=""):
+    return field(default=default, metadata={"unit": unit, "low": low, "high": high,
+                                            "low_open": low_open, "high_open": high_open,
+                                            "doc": doc})
+
+
+def _range_text(name, meta, unit_text=""):
+    low, high = meta["low"], meta["high"]
+    lop = "<" if meta["low_open"] else "<="
+    hop = "<" if meta["high_open"] else "<="
+    if low is not None and high is not None:
+        return f"{low} {lop} {name} {hop} {high}{unit_text}"
+    if low is not None:
+        return f"{name} {'>' if meta['low_open'] else '>='} {low}{unit_text}"
+    if high is not None:
+        return f"{name} {hop} {high}{unit_text}"
+    return "any finite value"
+
+
+def check_number(name, value, unit="", low=None, high=None, low_open=False, high_open=False,
+                 integer=False):
+    """Validate one number; return it as float (or int).
+
+    Raises TypeError for non-numbers and ValueError, naming the parameter, its
+    value, unit and allowed range, for non-finite or out-of-range values.
+    """
+    meta = {"low": low, "high": high, "low_open": low_open, "high_open": high_open}
+    unit_text = f" {unit}" if unit and unit != "1" else ""
+    if isinstance(value, bool) or not isinstance(value, (int, float, np.integer, np.floating)):
+        raise TypeError(f"{name} = {value!r} must be a number{f' ({unit})' if unit else ''}")
+    if integer and not float(value).is_integer():
+        raise TypeError(f"{name} = {value!r} must be an integer")
+    value = int(value) if integer else float(value)
+    if not math.isfinite(value):
+        raise ValueError(f"{name} = {value}{unit_text} must be finite "
+                         f"(allowed range {_range_text(name, meta, unit_text)})")
+    bad = ((low is not None and (value < low or (low_open and value == low))) or
+           (high is not None and (value > high or (high_open and value == high))))
+    if bad:
+        raise ValueError(f"{name} = {value}{unit_text} is outside the allowed range "
+                         f"{_range_text(name, meta, unit_text)}")
+    return value
+
+
+def check_choice(name, value, choices):
+    """Validate a string choice."""
+    if not isinstance(value, str):
+        raise TypeError(f"{name} = {value!r} must be a string, one of {list(choices)}")
+    if value not in choices:
+        raise ValueError(f"{name} = {value!r} is not one of {list(choices)}")
+    return value
+
+
+class _Parameters:
+    """Mixin: validation from field metadata and attribute round trips."""
+
+    def __post_init__(self):
+        for f in dataclasses.fields(self):
+            meta = f.metadata
+            value = getattr(self, f.name)
+            if "choices" in meta:
+                check_choice(f.name, value, meta["choices"])
+            elif "unit" in meta:
+                object.__setattr__(self, f.name, check_number(
+                    f.name, value, meta["unit"], meta["low"], meta["high"],
+                    meta["low_open"], meta["high_open"], meta.get("integer", False)))
+        self._validate()
+
+    def _validate(self):
+        pass
+
+    def to_attrs(self) -> dict:
+        """JSON-ready dict of every parameter (nested dataclasses as dicts)."""
+        out = {}
+        for f in dataclasses.fields(self):
+            value = getattr(self, f.name)
+            out[f.name] = value.to_attrs() if isinstance(value, _Parameters) else value
+        return out
+
+    @classmethod
+    def from_attrs(cls, attrs: dict):
+        """Rebuild from :meth:`to_attrs` output; unknown names raise ValueError."""
+        if not isinstance(attrs, dict):
+            raise TypeError(f"attrs = {attrs!r} must be a dict")
+        names = {f.name: f for f in dataclasses.fields(cls)}
+        unknown = set(attrs) - set(names)
+        if unknown:
+            raise ValueError(f"unknown {cls.__name__} parameter(s) {sorted(unknown)}; "
+                             f"valid: {sorted(names)}")
+        kwargs = {}
+        for name, value in attrs.items():
+            sub = names[name].metadata.get("dataclass")
+            kwargs[name] = sub.from_attrs(value) if sub is not None and isinstance(value, dict) else value
+        return cls(**kwargs)
+
+    @classmethod
+    def describe(cls) -> dict:
+        """``{name: (default, unit, doc)}`` for help texts."""
+        return {f.name: (f.default, f.metadata.get("unit", ""), f.metadata.get("doc", ""))
+                for f in dataclasses.fields(cls)}
+
+
+@dataclass(frozen=True)
+class Material(_Parameters):
+    """An isotropic linear-elastic material.
+
+    Parameters
+    ----------
+    youngs_modulus : float
+        E, kPa (> 0).
+    poisson_ratio : float
+        ν, dimensionless, -1 < ν <= 0.5 (ν < 0.5 is enforced by the geometries
+        that need it).
+    """
+
+    youngs_modulus: float = _param(1.0, units.MODULUS, 0.0, None, low_open=True,
+                                   doc="Young's modulus E")
+    poisson_ratio: float = _param(0.5, "1", -1.0, 0.5, low_open=True, doc="Poisson ratio ν")
+
+    def lame(self, geometry: str, thickness: float = 1.0) -> tuple[float, float]:
+        """(λ, μ) in the geometry (see :func:`spectralcell.units.lame_coefficients`)."""
+        return units.lame_coefficients(self.youngs_modulus, self.poisson_ratio, geometry, thickness)
+
+
+@dataclass(frozen=True)
+class Cell(_Parameters):
+    """Mechanical and phase-field parameters of a cell with a nucleus.
+
+    Parameters
+    ----------
+    cytoplasm, nucleus : Material
+        Elastic moduli of the two compartments.
+    active_stress : float
+        σ0, kPa (>= 0; contractile when > 0).
+    nucleus_contraction : float
+        f in Σ_act = [h(ρ) − f h(ψ)] σ0 d 1, in [0, 1].
+    thickness : float
+        Cell height d, µm (plane stress).
+    friction : float
+        ξ, nN·s/µm³ in plane stress (nN·s/µm⁴ otherwise), > 0.
+    suppression : float
+        γ, same unit as ξ, >= 0.
+    diffusion : float
+        D_ρ = D_ψ, µm²/s, > 0.
+    interface_width : float
+        w, µm, > 0: the flat profile is ½[1 + tanh(s/w)] and c = 2D/w².
+    saturation : float
+        ϵ in f(q) = sqrt(1 + ϵ|∇q|²), µm², >= 0.
+    """
+
+    cytoplasm: Material = field(default_factory=Material, metadata={"dataclass": Material})
+    nucleus: Material = field(default_factory=lambda: Material(10.0, 0.5),
+                              metadata={"dataclass": Material})
+    active_stress: float = _param(1.0, units.MODULUS, 0.0, None, doc="active stress σ0")
+    nucleus_contraction: float = _param(0.0, "1", 0.0, 1.0, doc="nucleus contraction fraction f")
+    thickness: float = _param(1.0, units.LENGTH, 0.0, None, low_open=True, doc="cell height d")
+    friction: float = _param(0.004, "nN·s/µm³", 0.0, None, low_open=True, doc="friction ξ")
+    suppression: float = _param(0.014, "nN·s/µm³", 0.0, None, doc="suppression γ")
+    diffusion: float = _param(1.25, "µm²/s", 0.0, None, low_open=True,
+                              doc="phase-field diffusion D")
+    interface_width: float = _param(0.5, units.LENGTH, 0.0, None, low_open=True,
+                                    doc="interface width w")
+    saturation: float = _param(0.0025, "µm²", 0.0, None, doc="saturation regulariser ϵ")
+
+    def _validate(self):
+        for name in ("cytoplasm", "nucleus"):
+            if not isinstance(getattr(self, name), Material):
+                raise TypeError(f"{name} = {getattr(self, name)!r} must be a Material")
+
+    @property
+    def well_depth(self) -> float:
+        """c = 2 D / w², 1/s."""
+        return 2.0 * self.diffusion / self.interface_width ** 2
+
+
+SCHEMES = ("semi-implicit", "implicit-pcg")
+
+
+@dataclass(frozen=True)
+class Numerics(_Parameters):
+    """Numerical parameters of the time stepping.
+
+    Parameters
+    ----------
+    dt : float
+        Time step, s (> 0). With ``adaptive`` it is the largest step taken.
+    scheme : str
+        ``"semi-implicit"``: constant-reference implicit mechanics, no inner
+        solve; ``"implicit-pcg"``: variable-coefficient implicit mechanics
+        solved by preconditioned conjugate gradients. See :mod:`spectralcell.stepping`.
+    adaptive : bool-like int
+        1: shorten steps so that advection changes a phase field by at most
+        ``max_phase_change`` per step (accuracy of the interface path);
+        0: fixed steps.
+    max_phase_change : float
+        Largest allowed max|Δt v·∇φ| per step, in (0, 0.5].
+    equilibrium_tolerance : float
+        Relative force-balance residual at which a quasi-static run stops.
+    cg_tolerance : float
+        Relative residual of the inner CG solve (``implicit-pcg``).
+    cg_max_iterations : int
+        Iteration cap of the inner solve.
+    fft_backend : {"auto", "pyfftw", "scipy"}
+    fft_threads : int
+    """
+
+    dt: float = _param(1e-3, units.TIME, 0.0, 10.0, low_open=True, doc="time step")
+    scheme: str = field(default="semi-implicit", metadata={"choices": SCHEMES})
+    adaptive: int = _param(1, "1", 0, 1, doc="limit the advective change per step (1) or not (0)")
+    max_phase_change: float = _param(0.02, "1", 0.0, 0.5, low_open=True,
+                                     doc="largest advective phase-field change per step")
+    equilibrium_tolerance: float = _param(1e-3, "1", 0.0, 1.0, low_open=True,
+                                          doc="relative force residual that ends a run")
+    cg_tolerance: float = _param(1e-4, "1", 0.0, 1.0, low_open=True,
+                                 doc="relative residual of the inner CG solve")
+    cg_max_iterations: int = field(default=1000, metadata={
+        "unit": "1", "low": 1, "high": None, "low_open": False, "high_open": False,
+        "integer": True, "doc": "iteration cap of the inner solve"})
+    fft_backend: str = field(default="auto", metadata={"choices": ("auto", "pyfftw", "scipy")})
+    fft_threads: int = field(default=1, metadata={
+        "unit": "1", "low": 1, "high": 256, "low_open": False, "high_open": False,
+        "integer": True, "doc": "threads per FFT"})
+
+    def _validate(self):
+        object.__setattr__(self, "adaptive", int(self.adaptive))
+        if self.adaptive not in (0, 1):
+            raise ValueError(f"adaptive = {self.adaptive} must be 0 or 1")

@@ -1,0 +1,48 @@
+"""Reference set-ups of MODEL.md: a registry of functions returning a ready Run.
+
+>>> import spectralcell as sc
+>>> run = sc.setups.adhered_disk(stiffness_ratio=10, grid=256)   # doctest: +SKIP
+>>> ds = run.execute()                                            # doctest: +SKIP
+"""
+
+from __future__ import annotations
+
+from . import adhered_disk as _adhered_disk
+from .base import Parameter, Run, RunFailed
+
+adhered_disk = _adhered_disk.adhered_disk
+
+REGISTRY = {
+    _adhered_disk.NAME: (_adhered_disk.adhered_disk, _adhered_disk.PARAMETERS,
+                         "MODEL.md set-up 1: adhered contracting disk with a nucleus vs the "
+                         "analytic Bessel solution"),
+}
+
+
+def names() -> list[str]:
+    """Registered set-up names."""
+    return sorted(REGISTRY)
+
+
+def get(name: str):
+    """The set-up function registered under ``name``."""
+    try:
+        return REGISTRY[name][0]
+    except KeyError:
+        raise ValueError(f"unknown set-up {name!r}; valid: {names()}") from None
+
+
+def parameters(name: str) -> dict[str, Parameter]:
+    """Declared parameters of a set-up."""
+    get(name)
+    return REGISTRY[name][1]
+
+
+def from_dataset(dataset) -> Run:
+    """Rebuild the Run that produced a result dataset (from its ``parameters``)."""
+    from ..io import parameters_of
+
+    return get(dataset.attrs["setup"])(**parameters_of(dataset)["setup"])
+
+
+__all__ = ["Run", "RunFailed", "Parameter", "adhered_disk", "names", "get", "parameters", "from_dataset"]

@@ -1,0 +1,214 @@
+"""Set-up 1 of MODEL.md: an adhered, contracting disk with a concentric nucleus.
+
+Plane stress, d = 1 µm, ν = 0.5, E_C = 1 kPa, σ0 = 1 kPa, Y0 = 0.8 nN/µm³,
+R_C = 12.5 µm on a 50 µm periodic square. The cell contracts until
+mechanical equilibrium; the result is compared with the analytic solution of
+:mod:`spectralcell.analytic` evaluated on the equilibrium domain (radii of
+the ρ = ½ and ψ = ½ contours), where the diffuse-interface model is linear
+elasticity.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import xarray as xr
+
+from .. import diagnostics, io, shapes
+from ..analytic import AdheredDisk
+from ..forces import ElasticFoundation
+from ..geometry import PlaneStress
+from ..grid import Grid
+from ..model import Model
+from ..params import SCHEMES, Cell, Material, Numerics
+from ..stepping import Stepper
+from .base import Parameter, Run, history_variables, resolve_parameters
+
+NAME = "adhered-disk"
+
+PARAMETERS = {p.name: p for p in (
+    Parameter("stiffness_ratio", 10.0, "1", 0.0, None, low_open=True, doc="E_N/E_C"),
+    Parameter("nucleus_radius_ratio", 0.5, "1", 0.0, 1.0, low_open=True, high_open=True,
+              doc="R_N/R_C"),
+    Parameter("ring_radius_ratio", 0.0, "1", 0.0, 1.0, high_open=True,
+              doc="R_Y/R_C: adhesion only for r >= R_Y (0: homogeneous adhesion)"),
+    Parameter("f", 0.0, "1", 0.0, 1.0, doc="nucleus contraction fraction"),
+    Parameter("active_stress", 1.0, "kPa", 0.0, None, doc="active stress σ0"),
+    Parameter("interface_width", 0.5, "µm", 0.0, None, low_open=True, doc="w"),
+    Parameter("grid", 256, "1", 16, 8192, integer=True, doc="grid points per side"),
+    Parameter("dt", 0.01, "s", 0.0, 10.0, low_open=True,
+              doc="largest time step (adaptive steps are shorter in the transient)"),
+    Parameter("cell_radius", 12.5, "µm", 0.0, None, low_open=True, doc="R_C"),
+    Parameter("domain_size", 50.0, "µm", 0.0, None, low_open=True, doc="side of the domain"),
+    Parameter("adhesion", 0.8, "nN/µm³", 0.0, None, doc="Y0"),
+    Parameter("cytoplasm_modulus", 1.0, "kPa", 0.0, None, low_open=True, doc="E_C"),
+    Parameter("poisson_ratio", 0.5, "1", -1.0, 0.5, low_open=True, doc="ν_C = ν_N"),
+    Parameter("friction", 0.004, "nN·s/µm³", 0.0, None, low_open=True, doc="ξ"),
+    Parameter("suppression", 0.014, "nN·s/µm³", 0.0, None, doc="γ"),
+    Parameter("t_end", 20.0, "s", 0.0, None, low_open=True,
+              doc="largest simulated time (the run stops at equilibrium)"),
+    Parameter("scheme", "semi-implicit", choices=SCHEMES, doc="mechanics scheme"),
+    Parameter("equilibrium_tolerance", 2e-3, "1", 0.0, 1.0, low_open=True,
+              doc="relative force residual that ends the run"),
+    Parameter("max_phase_change", 0.02, "1", 0.0, 0.5, low_open=True,
+              doc="adaptive-step bound on the advective phase-field change"),
+    Parameter("fft_backend", "auto", choices=("auto", "pyfftw", "scipy"), doc="FFT library"),
+    Parameter("fft_threads", 1, "1", 1, 256, integer=True, doc="threads per FFT"),
+)}
+
+DIAGNOSTIC_UNITS = {
+    "edge_radius": ("µm", "radius of the ρ = ½ contour along +x"),
+    "edge_displacement": ("µm", "u_r at the ρ = ½ contour along +x"),
+    "nucleus_radius": ("µm", "radius of the ψ = ½ contour along +x"),
+    "mean_displacement": ("µm", "cell-averaged displacement ⟨|u|⟩ = ∫ρ|u|/∫ρ"),
+    "cell_volume": ("µm²", "cell area ∫ρ dΩ"),
+    "nucleus_volume": ("µm²", "nucleus area ∫ψ dΩ"),
+}
+
+
+def adhered_disk(**parameters) -> Run:
+    """Build the adhered-disk run (MODEL.md set-up 1a, b, c).
+
+    Parameters
+    ----------
+    **parameters
+        Any of ``PARAMETERS`` (``spectralcell list`` prints them with units
+        and ranges): ``stiffness_ratio`` (E_N/E_C), ``nucleus_radius_ratio``
+        (R_N/R_C), ``ring_radius_ratio`` (R_Y/R_C; 0 = homogeneous
+        adhesion), ``f``, ``active_stress`` (σ0, kPa), ``interface_width``
+        (w, µm), ``grid``, ``dt`` (s), ...
+
+    Returns
+    -------
+    Run
+        ``run.execute()`` integrates to equilibrium and returns the dataset.
+
+    Raises
+    ------
+    ValueError
+        For unknown names, out-of-range values, an interface width under two
+        grid spacings, a cell that does not fit the domain, or a nucleus that
+        is not inside the cell.
+    """
+    p = resolve_parameters(NAME, PARAMETERS, parameters)
+    grid = Grid.square(p["grid"], p["domain_size"])
+    width = p["interface_width"]
+    if width < 2 * grid.spacing:
+        raise ValueError(
+            f"interface_width = {width} µm is below two grid spacings (2Δx = "
+            f"{2 * grid.spacing:.4g} µm at grid = {p['grid']} over {p['domain_size']} µm): "
+            f"use interface_width >= {2 * grid.spacing:.4g} µm or grid >= "
+            f"{int(np.ceil(2 * p['domain_size'] / width / 2) * 2)}")
+    radius = p["cell_radius"]
+    margin = 4 * width + 2.0
+    if radius + margin > p["domain_size"] / 2:
+        raise ValueError(
+            f"cell_radius = {radius} µm does not fit the domain_size = {p['domain_size']} µm "
+            f"with a margin of {margin:g} µm (4w + 2 µm): need cell_radius <= "
+            f"{p['domain_size'] / 2 - margin:g} µm")
+    nucleus_radius = p["nucleus_radius_ratio"] * radius
+    if radius - nucleus_radius < 2 * width:
+        raise ValueError(
+            f"nucleus_radius_ratio = {p['nucleus_radius_ratio']} puts the nucleus edge "
+            f"({nucleus_radius:g} µm) within 2w = {2 * width:g} µm of the cell edge "
+            f"({radius:g} µm): the nucleus must lie inside the cell, "
+            f"nucleus_radius_ratio <= {1 - 2 * width / radius:.4g}")
+    geometry = PlaneStress()
+    cell = Cell(cytoplasm=Material(p["cytoplasm_modulus"], p["poisson_ratio"]),
+                nucleus=Material(p["cytoplasm_modulus"] * p["stiffness_ratio"],
+                                 p["poisson_ratio"]),
+                active_stress=p["active_stress"], nucleus_contraction=p["f"],
+                friction=p["friction"], suppression=p["suppression"], interface_width=width)
+    numerics = Numerics(dt=p["dt"], scheme=p["scheme"],
+                        equilibrium_tolerance=p["equilibrium_tolerance"],
+                        max_phase_change=p["max_phase_change"],
+                        fft_backend=p["fft_backend"], fft_threads=p["fft_threads"])
+    ring_radius = p["ring_radius_ratio"] * radius
+    if ring_radius > 0:
+        adhesion_width = shapes.edge_width(width, 0.25, cell.diffusion)
+        field = p["adhesion"] * shapes.tanh_profile(shapes.radial_distance(grid) - ring_radius,
+                                                    adhesion_width)
+        adhesion = ElasticFoundation(field, {"ring_radius": ring_radius,
+                                             "adhesion_edge_width": adhesion_width})
+    else:
+        adhesion = ElasticFoundation(p["adhesion"])
+    model = Model(grid, cell, geometry, [adhesion], numerics)
+    stepper = Stepper(model, numerics)
+    state = stepper.initial_state(shapes.disk(grid, radius, width),
+                                  shapes.disk(grid, nucleus_radius, width))
+
+    def area(field):
+        return diagnostics.cell_volume(field, grid, geometry)
+
+    series = {
+        "edge_radius": lambda s: diagnostics.edge_radius(s.rho, grid),
+        "edge_displacement": lambda s: diagnostics.edge_displacement(s.rho, s.displacement, grid),
+        "nucleus_radius": lambda s: diagnostics.edge_radius(s.psi, grid),
+        "mean_displacement": lambda s: diagnostics.mean_displacement(s.rho, s.displacement,
+                                                                     grid, geometry),
+        "cell_volume": lambda s: area(s.rho),
+        "nucleus_volume": lambda s: area(s.psi),
+    }
+    return Run(NAME, p, model, stepper, state, p["t_end"], True, _postprocess,
+               title=f"Adhered disk, E_N/E_C = {p['stiffness_ratio']:g}, R_N/R_C = "
+                     f"{p['nucleus_radius_ratio']:g}, R_Y/R_C = {p['ring_radius_ratio']:g}, "
+                     f"f = {p['f']:g}",
+               diagnostics=series)
+
+
+def analytic_solution(parameters: dict, cell_radius: float, nucleus_radius: float) -> AdheredDisk:
+    """The analytic disk for a run's parameters on a domain of the given radii."""
+    p = parameters
+    return AdheredDisk(cell_radius=cell_radius, nucleus_radius=nucleus_radius,
+                       cytoplasm_modulus=p["cytoplasm_modulus"],
+                       nucleus_modulus=p["cytoplasm_modulus"] * p["stiffness_ratio"],
+                       cytoplasm_poisson=p["poisson_ratio"], nucleus_poisson=p["poisson_ratio"],
+                       adhesion=p["adhesion"], active_stress=p["active_stress"], f=p["f"],
+                       ring_radius=p["ring_radius_ratio"] * p["cell_radius"])
+
+
+def _postprocess(run: Run, state, history, elapsed) -> xr.Dataset:
+    model, p = run.model, run.parameters
+    grid = model.grid
+    ds = io.field_dataset(state, model)
+    profile = diagnostics.radial_profile(state.rho, state.psi, state.displacement, grid)
+    r_c = diagnostics.edge_radius(state.rho, grid)
+    r_n = diagnostics.edge_radius(state.psi, grid)
+    exact = analytic_solution(p, r_c, r_n)
+    radius = profile["radius"]
+    u_sim = diagnostics.edge_displacement(state.rho, state.displacement, grid)
+    u_exact = exact.edge_displacement
+    length = {"units": "µm"}
+    ds = ds.assign_coords(radius=("radius", radius, {"units": "µm",
+                                                     "long_name": "distance from the centre along +x"}))
+    ds = ds.assign_coords(time=("time", np.asarray(history.time),
+                                {"units": "s", "long_name": "time"}))
+    ds["u_r_profile"] = ("radius", profile["u_r"],
+                         {**length, "long_name": "radial displacement along +x (simulation)"})
+    ds["u_r_analytic"] = ("radius", exact.displacement(np.minimum(radius, np.inf)), {
+        **length, "long_name": "radial displacement of the analytic disk on the equilibrium "
+                               "domain (NaN outside r_C)"})
+    ds["rho_profile"] = ("radius", profile["rho"], {"units": "1", "long_name": "ρ along +x"})
+    ds["psi_profile"] = ("radius", profile["psi"], {"units": "1", "long_name": "ψ along +x"})
+    ds["stress_trace_analytic"] = ("radius", exact.stress_trace(radius), {
+        "units": "nN/µm", "long_name": "analytic tr Σ on the equilibrium domain"})
+    scalars = {
+        "equilibrium_cell_radius": (r_c, "µm", "r_C: radius of the ρ = ½ contour at equilibrium"),
+        "equilibrium_nucleus_radius": (r_n, "µm", "r_N: radius of the ψ = ½ contour"),
+        "edge_displacement_simulated": (u_sim, "µm", "u_r at r_C (simulation)"),
+        "edge_displacement_analytic": (u_exact, "µm", "u_r(r_C) of the analytic disk of radius r_C"),
+        "edge_displacement_error": ((u_sim - u_exact) / abs(u_exact) if u_exact else np.nan, "1",
+                                    "relative error of the edge displacement"),
+        "wall_time": (elapsed, "s", "wall-clock time of the run"),
+        "steps": (history.steps, "1", "time steps taken"),
+        "fft_count": (history.ffts, "1", "FFTs performed (estimate from the step structure)"),
+        "converged": (int(history.converged), "1", "1 if the equilibrium test was met"),
+    }
+    for name, (value, unit, long_name) in scalars.items():
+        ds[name] = ((), value, {"units": unit, "long_name": long_name})
+    ds = ds.assign(history_variables(history, DIAGNOSTIC_UNITS))
+    parameters = {"setup": p, "cell": model.cell.to_attrs(),
+                  "numerics": run.stepper.numerics.to_attrs(),
+                  "grid": grid.to_dict(), "forces": {f.name: f.to_attrs() for f in model.forces}}
+    ds.attrs.update(io.global_attributes(title=run.title, setup=NAME, model=model,
+                                         parameters=parameters))
+    return ds

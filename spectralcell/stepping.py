@@ -1,0 +1,418 @@
+"""Semi-implicit time stepping, the equilibrium test and the integrate() loop.
+
+One step from t to t + Δt (both schemes):
+
+1. Phase-field derivatives at t (∇φ, Hessian) and the mechanics
+   coefficients for the frozen phase fields.
+2. Mechanics, backward Euler for the increment δ = u(t+Δt) − u(t):
+
+       (ξ/Δt + A') δ = r₀,   r₀ = ∇·Σ(u) + F_tot(u)   (the force imbalance at t).
+
+   ``"semi-implicit"`` replaces A' by its constant-coefficient reference
+   A'_ref (stiffest values × 0.55) and inverts it in Fourier space: one
+   solve, no inner iteration; the stiffness difference is explicit.
+   ``"implicit-pcg"`` solves the variable-coefficient system by conjugate
+   gradients preconditioned with (ξ/Δt + A'_ref)⁻¹ (MODEL.md, "known
+   weakness": every region relaxes at its own rate, outside the cell too).
+   The mass term ξ/Δt stays, which keeps the system well conditioned.
+3. Material velocity v = δ/Δt; phase fields by the stabilised IMEX step
+
+       (1/Δt + S − D Δ) φ⁺ = φ/Δt + S φ + N(φ, v),   S = 2c,
+
+   N the explicit part of :meth:`spectralcell.model.Model.phase_field_explicit`.
+   S φ on both sides cancels in equilibrium; it bounds the explicit double
+   well (|c g''| ≤ 2c) so that steps far above 1/c stay stable.
+
+Accuracy control (``Numerics.adaptive``): the path the interface takes
+depends on how the fast mechanical transient (ξ/Y ≈ 5 ms) is resolved, and
+the equilibrium of a curvature-compensated phase field remembers that path.
+A step is therefore accepted only if the advective change of the phase
+fields, max |δ·∇φ|, is at most 1.5 × ``max_phase_change``; otherwise it is
+retried shorter (the phase-field derivatives and the mechanics coefficients
+are reused). The next step grows by at most 2× towards ``Numerics.dt``.
+With this, runs at Δt = 10⁻³ s and 10⁻² s follow the same path.
+
+The equilibrium residual is ‖ρ r₀‖₂ / ‖ρ b‖₂ with b the driving force
+density (active stress and explicit forces): the force imbalance in the
+cell relative to what drives it. Quasi-static runs end when it is below
+``Numerics.equilibrium_tolerance``.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import logging
+import math
+import sys
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from .model import Model, double_well_derivative
+from .params import Numerics
+
+logger = logging.getLogger(__name__)
+
+
+@dataclass(frozen=True)
+class State:
+    """The dynamic state: phase fields, displacement, clock.
+
+    ``dt`` is the step the stepper will try next (adaptive stepping), part of
+    the state so that a restarted run continues identically.
+    """
+
+    rho: np.ndarray
+    psi: np.ndarray
+    displacement: np.ndarray
+    time: float = 0.0
+    step: int = 0
+    dt: float = 0.0
+
+    def replace(self, **changes) -> "State":
+        return dataclasses.replace(self, **changes)
+
+    def __repr__(self):
+        return (f"State(t = {self.time:.6g} s, step {self.step}, grid {self.rho.shape}, "
+                f"max|u| = {np.abs(self.displacement).max():.4g} µm)")
+
+
+@dataclass
+class StepInfo:
+    """What one accepted step did."""
+
+    dt: float
+    residual: float
+    phase_change: float
+    rejected: int = 0
+    iterations: int = 0
+    ffts: int = 0
+
+
+class NonFiniteError(FloatingPointError):
+    """A step produced NaN/Inf or a runaway displacement."""
+
+
+# -- mechanics schemes (a registry) --------------------------------------------
+
+
+class MechanicsScheme:
+    """Solves (ξ/Δt + A') δ = r₀ for the displacement increment δ."""
+
+    name = ""
+    #: FFTs per call besides those of the inner iterations
+    ffts_per_solve = 0
+    ffts_per_iteration = 0
+
+    def solve(self, model: Model, mechanics, residual, mass, numerics: Numerics):
+        """Return ``(increment, increment_hat, iterations)``."""
+        raise NotImplementedError
+
+
+class ConstantReference(MechanicsScheme):
+    """A'_ref in Fourier space, no inner iteration."""
+
+    name = "semi-implicit"
+    ffts_per_solve = 4
+
+    def solve(self, model, mechanics, residual, mass, numerics):
+        reference = model.reference_moduli(mechanics)
+        increment_hat = model.reference_inverse(model.fft.forward(residual), mass, *reference)
+        return model.fft.inverse(increment_hat), increment_hat, 0
+
+
+class PreconditionedCG(MechanicsScheme):
+    """Conjugate gradients on the variable-coefficient system.
+
+    The operator is symmetric positive definite (mass + springs + elastic
+    energy), the preconditioner the constant-reference inverse. Stops when
+    ‖r‖ ≤ ``cg_tolerance`` ‖r₀‖.
+    """
+
+    name = "implicit-pcg"
+    ffts_per_solve = 0
+    ffts_per_iteration = 12
+
+    def solve(self, model, mechanics, residual, mass, numerics):
+        fft = model.fft
+        reference = model.reference_moduli(mechanics)
+        jacobi = self.jacobi(model, mechanics, mass) if self.additive else None
+
+        def precondition(r):
+            z_hat = model.reference_inverse(fft.forward(r), mass, *reference)
+            z = fft.inverse(z_hat)
+            if jacobi is None:
+                return z, z_hat
+            zj = jacobi * r
+            return z + zj, z_hat + fft.forward(zj)
+
+        r = residual.copy()
+        norm0 = math.sqrt(float(np.vdot(r, r)))
+        increment = np.zeros_like(r)
+        if norm0 == 0.0:
+            return increment, fft.forward(increment), 0
+        z, z_hat = precondition(r)
+        p, p_hat = z, z_hat
+        rz = float(np.vdot(r, z))
+        target = numerics.cg_tolerance * norm0
+        iterations = 0
+        while iterations < numerics.cg_max_iterations:
+            ap = model.apply_operator(p, p_hat, mechanics, mass)
+            alpha = rz / float(np.vdot(p, ap))
+            increment += alpha * p
+            r -= alpha * ap
+            iterations += 1
+            if math.sqrt(float(np.vdot(r, r))) <= target:
+                break
+            z, z_hat = precondition(r)
+            rz_new = float(np.vdot(r, z))
+            beta = rz_new / rz
+            rz = rz_new
+            p = z + beta * p
+            p_hat = z_hat + beta * p_hat
+        else:
+            logger.warning("CG stopped at cg_max_iterations = %d with relative residual %.3g",
+                           numerics.cg_max_iterations, math.sqrt(float(np.vdot(r, r))) / norm0)
+        return increment, fft.forward(increment), iterations
+
+    additive = True
+
+    @staticmethod
+    def jacobi(model, mechanics, mass):
+        """Inverse of the diagonal of A (pointwise, both components).
+
+        For Fourier differentiation the diagonal of −∇·(C ∇) at a point is the
+        local modulus times the grid mean of k²: (λ + 2μ)⟨k_x²⟩ + μ⟨k_y²⟩ for
+        u_x (and x ↔ y for u_y), ⟨k²⟩ = (π/Δ)²/3.
+        """
+        grid = model.grid
+        mean_kx2 = (np.pi / grid.dx) ** 2 / 3.0
+        mean_ky2 = (np.pi / grid.dy) ** 2 / 3.0
+        mu, lam = mechanics.shear_modulus, mechanics.lame_lambda
+        base = mass + mechanics.stiffness
+        return np.stack([1.0 / (base + (lam + 2 * mu) * mean_kx2 + mu * mean_ky2),
+                         1.0 / (base + mu * mean_kx2 + (lam + 2 * mu) * mean_ky2)])
+
+
+SCHEMES = {cls.name: cls for cls in (ConstantReference, PreconditionedCG)}
+
+
+# -- the stepper ---------------------------------------------------------------
+
+
+class Stepper:
+    """Advances a :class:`State` of a :class:`~spectralcell.model.Model`.
+
+    Parameters
+    ----------
+    model : Model
+    numerics : Numerics
+    """
+
+    def __init__(self, model: Model, numerics: Numerics):
+        self.model, self.numerics = model, numerics
+        self.scheme = SCHEMES[numerics.scheme]()
+        grid = model.grid
+        cell = model.cell
+        self.stabilisation = 2.0 * cell.well_depth
+        self._diffusion_symbol = cell.diffusion * grid.k_squared
+        self.ffts_per_step = 12 + 8 + self.scheme.ffts_per_solve + 4
+
+    def __repr__(self):
+        return f"Stepper({self.scheme.name}, dt = {self.numerics.dt:g} s, model = {self.model!r})"
+
+    def initial_state(self, rho, psi, displacement=None) -> State:
+        shape = self.model.grid.shape
+        if displacement is None:
+            displacement = np.zeros((2,) + shape)
+        return State(np.asarray(rho, float), np.asarray(psi, float),
+                     np.asarray(displacement, float), 0.0, 0, self.numerics.dt)
+
+    def residual(self, state: State) -> float:
+        """Equilibrium residual ‖ρ r₀‖/‖ρ b‖ of a state (see module docs)."""
+        model = self.model
+        fields = model.fields(state.rho, state.psi)
+        mechanics = model.mechanics(fields)
+        r0 = model.force_residual(state.displacement, model.fft.forward(state.displacement),
+                                  mechanics)
+        return self._relative(state.rho, r0, model.driving_force(fields, mechanics))
+
+    @staticmethod
+    def _relative(rho, residual, drive):
+        denominator = float(np.sqrt(np.sum((rho * drive) ** 2)))
+        numerator = float(np.sqrt(np.sum((rho * residual) ** 2)))
+        if denominator == 0.0:
+            return 0.0 if numerator == 0.0 else math.inf
+        return numerator / denominator
+
+    def step(self, state: State, dt_limit: float | None = None):
+        """One accepted step; returns ``(new_state, StepInfo)``.
+
+        ``dt_limit`` caps the step (to land on an output time).
+        """
+        model, numerics = self.model, self.numerics
+        cell, fft, grid = model.cell, model.fft, model.grid
+        dt = min(state.dt or numerics.dt, numerics.dt)
+        if dt_limit is not None:
+            dt = min(dt, dt_limit)
+        fields = model.fields(state.rho, state.psi)
+        mechanics = model.mechanics(fields)
+        u_hat = fft.forward(state.displacement)
+        r0 = model.force_residual(state.displacement, u_hat, mechanics)
+        residual = self._relative(state.rho, r0, model.driving_force(fields, mechanics))
+        limit = numerics.max_phase_change
+        rejected, iterations = 0, 0
+        while True:
+            increment, _, its = self.scheme.solve(model, mechanics, r0, cell.friction / dt,
+                                                  numerics)
+            iterations += its
+            change = max(float(np.max(np.abs(increment[0] * fields.grad_rho[0]
+                                             + increment[1] * fields.grad_rho[1]))),
+                         float(np.max(np.abs(increment[0] * fields.grad_psi[0]
+                                             + increment[1] * fields.grad_psi[1]))))
+            if not math.isfinite(change):
+                raise NonFiniteError(
+                    f"the displacement became non-finite at step {state.step + 1}, "
+                    f"t = {state.time + dt:.6g} s (dt = {dt:.3g} s); try a smaller dt "
+                    "or scheme='implicit-pcg'")
+            if not numerics.adaptive or change <= 1.5 * limit or dt <= 1e-9:
+                break
+            dt *= max(0.1, 0.9 * limit / change)
+            rejected += 1
+        velocity = increment / dt
+        new_phase = []
+        symbol = 1.0 / dt + self.stabilisation + self._diffusion_symbol
+        for phi, phi_hat, grad, hessian in ((state.rho, fields.rho_hat, fields.grad_rho,
+                                             fields.hessian_rho),
+                                            (state.psi, fields.psi_hat, fields.grad_psi,
+                                             fields.hessian_psi)):
+            explicit = model.phase_field_explicit(phi, grad, hessian, velocity)
+            explicit += self.stabilisation * phi
+            new_phase.append((phi_hat / dt, explicit))
+        explicit_hat = fft.forward(np.stack([e for _, e in new_phase]))
+        rho_new, psi_new = fft.inverse((np.stack([a for a, _ in new_phase]) + explicit_hat)
+                                       / symbol)
+        displacement = state.displacement + increment
+        self._check(rho_new, psi_new, displacement, state, dt)
+        if numerics.adaptive and change > 0:
+            dt_next = min(numerics.dt, dt * min(2.0, 0.9 * limit / change))
+        else:
+            dt_next = numerics.dt
+        new_state = State(rho_new, psi_new, displacement, state.time + dt, state.step + 1,
+                          dt_next)
+        ffts = self.ffts_per_step + iterations * self.scheme.ffts_per_iteration \
+            + rejected * self.scheme.ffts_per_solve
+        return new_state, StepInfo(dt, residual, change, rejected, iterations, ffts)
+
+    def _check(self, rho, psi, displacement, state, dt):
+        for name, value in (("rho", rho), ("psi", psi), ("displacement", displacement)):
+            if not np.all(np.isfinite(value)):
+                raise NonFiniteError(
+                    f"{name} became non-finite at step {state.step + 1}, "
+                    f"t = {state.time + dt:.6g} s (dt = {dt:.3g} s); reduce dt, "
+                    "max_phase_change, or use scheme='implicit-pcg'")
+        size = max(self.model.grid.lengths)
+        if np.max(np.abs(displacement)) > size:
+            raise NonFiniteError(
+                f"the displacement exceeds the domain size {size:g} µm at step "
+                f"{state.step + 1}, t = {state.time + dt:.6g} s; the run is unstable: "
+                "reduce dt or max_phase_change")
+
+
+# -- the integrate() loop -------------------------------------------------------
+
+
+@dataclass
+class History:
+    """Time series recorded by :func:`integrate` (plain lists, one entry per
+    recorded step)."""
+
+    time: list = field(default_factory=list)
+    dt: list = field(default_factory=list)
+    residual: list = field(default_factory=list)
+    phase_change: list = field(default_factory=list)
+    iterations: list = field(default_factory=list)
+    rejected: list = field(default_factory=list)
+    diagnostics: dict = field(default_factory=dict)
+    ffts: int = 0
+    steps: int = 0
+    converged: bool = False
+
+    def record(self, state, info, diagnostics):
+        self.time.append(state.time)
+        self.dt.append(info.dt)
+        self.residual.append(info.residual)
+        self.phase_change.append(info.phase_change)
+        self.iterations.append(info.iterations)
+        self.rejected.append(info.rejected)
+        for name, value in diagnostics.items():
+            self.diagnostics.setdefault(name, []).append(value)
+
+
+def _progress_enabled(progress):
+    if progress is None:
+        return sys.stderr.isatty()
+    return bool(progress)
+
+
+def integrate(stepper: Stepper, state: State, t_end: float, *, until_equilibrium=False,
+              diagnostics=None, every=1, progress=None, max_steps=None, callback=None):
+    """Advance ``state`` to ``t_end`` (or to equilibrium).
+
+    Parameters
+    ----------
+    stepper : Stepper
+    state : State
+    t_end : float
+        Final simulation time, s (the last step is shortened to land on it).
+    until_equilibrium : bool
+        Stop as soon as the equilibrium residual at the start of a step is
+        below ``numerics.equilibrium_tolerance`` (the state then is the
+        equilibrium; no step is taken from it).
+    diagnostics : dict of name -> callable(state) -> float, optional
+        Evaluated on the recorded states.
+    every : int
+        Record every ``every`` steps (and the last).
+    progress : bool or None
+        tqdm progress bar over simulation time; None: only on a terminal.
+    max_steps : int, optional
+    callback : callable(state, info), optional
+
+    Returns
+    -------
+    (State, History)
+    """
+    from tqdm.auto import tqdm
+
+    diagnostics = diagnostics or {}
+    history = History()
+    tolerance = stepper.numerics.equilibrium_tolerance
+    bar = tqdm(total=float(t_end), initial=float(state.time), unit="s", unit_scale=False,
+               disable=not _progress_enabled(progress), leave=False,
+               bar_format="{l_bar}{bar}| {n:.3g}/{total:.3g} s [{elapsed}<{remaining}{postfix}]")
+    try:
+        while state.time < t_end * (1 - 1e-12):
+            if max_steps is not None and history.steps >= max_steps:
+                break
+            remaining = t_end - state.time
+            try:
+                new_state, info = stepper.step(state, dt_limit=remaining)
+            except NonFiniteError as error:
+                error.state, error.history = state, history
+                raise
+            history.ffts += info.ffts
+            if until_equilibrium and info.residual <= tolerance:
+                history.converged = True
+                history.record(state, info, {k: f(state) for k, f in diagnostics.items()})
+                break
+            state = new_state
+            history.steps += 1
+            if history.steps % every == 0 or state.time >= t_end * (1 - 1e-12):
+                history.record(state, info, {k: f(state) for k, f in diagnostics.items()})
+            if callback is not None:
+                callback(state, info)
+            bar.update(info.dt)
+            bar.set_postfix_str(f"dt={info.dt:.2g} res={info.residual:.2g}", refresh=False)
+    finally:
+        bar.close()
+    return state, history
