@@ -125,49 +125,88 @@ class FFTEngine:
             with _plan_lock:
                 plan = _plan_cache.get(key)
                 if plan is None:
+                    real = pyfftw.empty_aligned(batch + self.shape, dtype="float64")
+                    spectral = pyfftw.empty_aligned(batch + self.spectral_shape,
+                                                    dtype="complex128")
+                    axes = (len(batch), len(batch) + 1)
                     if direction == "forward":
-                        buffer = pyfftw.empty_aligned(batch + self.shape, dtype="float64")
-                        buffer[...] = 0.0
-                        plan = pyfftw.builders.rfftn(
-                            buffer, axes=(-2, -1), threads=self.threads,
-                            planner_effort=self.planner_effort,
-                            auto_align_input=True, auto_contiguous=True)
+                        # r2c preserves its input by default: callers' arrays are safe
+                        plan = pyfftw.FFTW(real, spectral, axes=axes, direction="FFTW_FORWARD",
+                                           flags=(self.planner_effort,), threads=self.threads)
                     else:
-                        buffer = pyfftw.empty_aligned(batch + self.spectral_shape,
-                                                      dtype="complex128")
-                        buffer[...] = 0.0
-                        plan = pyfftw.builders.irfftn(
-                            buffer, s=self.shape, axes=(-2, -1), threads=self.threads,
-                            planner_effort=self.planner_effort,
-                            auto_align_input=True, auto_contiguous=True)
+                        plan = pyfftw.FFTW(spectral, real, axes=axes, direction="FFTW_BACKWARD",
+                                           flags=(self.planner_effort, "FFTW_DESTROY_INPUT"),
+                                           threads=self.threads)
                     _run_locks[key] = threading.Lock()
                     _plan_cache[key] = plan
                     logger.debug("planned %s FFT %s batch %s", direction, self.shape, batch)
         return plan, _run_locks[key]
 
+    @staticmethod
+    def _aligned(array, copy: bool):
+        """``array`` itself when it is C-contiguous and SIMD-aligned (and
+        ``copy`` is False), else an aligned copy."""
+        if (not copy and array.flags.c_contiguous
+                and pyfftw.is_n_byte_aligned(array, pyfftw.simd_alignment)):
+            return array
+        out = pyfftw.empty_aligned(array.shape, dtype=array.dtype)
+        out[...] = array
+        return out
+
     # -- public -----------------------------------------------------------
+    def empty_real(self, batch=()) -> np.ndarray:
+        """Uninitialised real array ``batch + shape``, aligned for the engine."""
+        shape = tuple(batch) + self.shape
+        if self.backend == "pyfftw":
+            return pyfftw.empty_aligned(shape, dtype="float64")
+        return np.empty(shape)
+
+    def empty_spectral(self, batch=()) -> np.ndarray:
+        """Uninitialised complex array ``batch + spectral_shape``, aligned."""
+        shape = tuple(batch) + self.spectral_shape
+        if self.backend == "pyfftw":
+            return pyfftw.empty_aligned(shape, dtype="complex128")
+        return np.empty(shape, dtype=np.complex128)
+
     def forward(self, field: np.ndarray) -> np.ndarray:
-        """Unnormalised real-to-complex transform over the last two axes."""
+        """Unnormalised real-to-complex transform over the last two axes.
+
+        The input is never modified; the result is a new array.
+        """
         field = np.asarray(field, dtype=np.float64)
         if field.shape[-2:] != self.shape:
             raise ValueError(f"field shape {field.shape} does not end in grid shape {self.shape}")
         if self.backend == "scipy":
             return scipy.fft.rfft2(field, workers=self.threads)
-        plan, lock = self._plan("forward", field.shape[:-2])
+        batch = field.shape[:-2]
+        plan, lock = self._plan("forward", batch)
+        source = self._aligned(field, copy=False)
+        out = pyfftw.empty_aligned(batch + self.spectral_shape, dtype="complex128")
         with lock:
-            plan.input_array[...] = field
-            return plan().copy()
+            plan.update_arrays(source, out)
+            plan.execute()
+        return out
 
-    def inverse(self, field_hat: np.ndarray) -> np.ndarray:
-        """Normalised complex-to-real transform over the last two axes."""
+    def inverse(self, field_hat: np.ndarray, overwrite_input: bool = False) -> np.ndarray:
+        """Normalised complex-to-real transform over the last two axes.
+
+        Complex-to-real transforms destroy their input: the input is copied
+        first unless ``overwrite_input`` is True (then its contents are
+        undefined afterwards; use it for temporaries).
+        """
         field_hat = np.asarray(field_hat, dtype=np.complex128)
         if field_hat.shape[-2:] != self.spectral_shape:
             raise ValueError(f"spectral shape {field_hat.shape} does not end in "
                              f"{self.spectral_shape}")
         if self.backend == "scipy":
-            return scipy.fft.irfft2(field_hat, s=self.shape, workers=self.threads)
-        plan, lock = self._plan("inverse", field_hat.shape[:-2])
-        # c2r transforms destroy their input: always copy into the plan's buffer.
+            return scipy.fft.irfft2(field_hat, s=self.shape, workers=self.threads,
+                                    overwrite_x=overwrite_input)
+        batch = field_hat.shape[:-2]
+        plan, lock = self._plan("inverse", batch)
+        source = self._aligned(field_hat, copy=not overwrite_input)
+        out = pyfftw.empty_aligned(batch + self.shape, dtype="float64")
         with lock:
-            plan.input_array[...] = field_hat
-            return plan().copy()
+            plan.update_arrays(source, out)
+            plan.execute()
+        out *= 1.0 / (self.shape[0] * self.shape[1])
+        return out

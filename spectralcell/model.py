@@ -31,7 +31,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from . import operators
+from . import kernels, operators
 from .fft import FFTEngine
 from .forces import ForceTerm, Suppression
 from .geometry import Geometry
@@ -58,22 +58,35 @@ def double_well_derivative(phi):
 class Fields:
     """Phase fields and what the force terms and the mechanics need of them.
 
-    Gradients are ``(2, ny, nx)`` arrays (x, y components), 1/µm; the
-    Hessians ``(3, ny, nx)`` arrays ``(xx, yy, xy)``, 1/µm².
+    ``hats`` is the ``(2, ny, nx//2+1)`` stack of ρ̂, ψ̂; gradients are
+    ``(2, ny, nx)`` arrays (x, y components), 1/µm; the Hessians
+    ``(3, ny, nx)`` arrays ``(xx, yy, xy)``, 1/µm²; ``h_rho``, ``h_psi`` the
+    interpolations h(ρ), h(ψ).
     """
 
     rho: np.ndarray
     psi: np.ndarray
-    rho_hat: np.ndarray
-    psi_hat: np.ndarray
+    hats: np.ndarray
     grad_rho: np.ndarray
     grad_psi: np.ndarray
     hessian_rho: np.ndarray
     hessian_psi: np.ndarray
+    h_rho: np.ndarray = None
+    h_psi: np.ndarray = None
 
     def __post_init__(self):
-        self.h_rho = interpolation(self.rho)
-        self.h_psi = interpolation(self.psi)
+        if self.h_rho is None:
+            self.h_rho = interpolation(self.rho)
+        if self.h_psi is None:
+            self.h_psi = interpolation(self.psi)
+
+    @property
+    def rho_hat(self):
+        return self.hats[0]
+
+    @property
+    def psi_hat(self):
+        return self.hats[1]
 
 
 @dataclass
@@ -125,6 +138,12 @@ class Model:
             cell.thickness if geometry.name == "plane-stress" else 1.0)
         # regularisation of |∇φ| in n = ∇φ/|∇φ|, 1/µm²
         self._gradient_floor = (1e-6 / cell.interface_width) ** 2
+        # 1D wavenumbers for the kernels
+        self._kx = np.ascontiguousarray(grid.kx[0])
+        self._ky = np.ascontiguousarray(grid.ky[:, 0])
+        self._kxd = np.ascontiguousarray(grid.kx_derivative[0])
+        self._kyd = np.ascontiguousarray(grid.ky_derivative[:, 0])
+        self._zeros = np.zeros(grid.shape)
 
     def __repr__(self):
         forces = ", ".join(type(f).__name__ for f in self.forces)
@@ -134,13 +153,16 @@ class Model:
 
     # -- phase fields ------------------------------------------------------
     def fields(self, rho, psi) -> Fields:
-        """Transforms and derivatives of the phase fields (12 FFTs)."""
+        """Transforms and derivatives of the phase fields (2 + 10 FFTs)."""
         grid, fft = self.grid, self.fft
-        hats = fft.forward(np.stack([rho, psi]))
-        derivatives = fft.inverse(np.concatenate([
-            operators.gradient(hats[0], grid), operators.gradient(hats[1], grid),
-            operators.hessian(hats[0], grid), operators.hessian(hats[1], grid)]))
-        return Fields(rho, psi, hats[0], hats[1], derivatives[0:2], derivatives[2:4],
+        stack = fft.empty_real((2,))
+        stack[0], stack[1] = rho, psi
+        hats = fft.forward(stack)
+        derivative_hats = fft.empty_spectral((10,))
+        kernels.phase_derivative_hats(hats[0], hats[1], self._kx, self._ky, self._kxd,
+                                      self._kyd, derivative_hats)
+        derivatives = fft.inverse(derivative_hats, overwrite_input=True)
+        return Fields(stack[0], stack[1], hats, derivatives[0:2], derivatives[2:4],
                       derivatives[4:7], derivatives[7:10])
 
     def curvature_compensation(self, grad, hessian):
@@ -164,22 +186,23 @@ class Model:
     # -- mechanics ---------------------------------------------------------
     def mechanics(self, fields: Fields) -> Mechanics:
         """Coefficient fields of the mechanics for the current phase fields."""
-        h_rho, h_psi = fields.h_rho, fields.h_psi
-        cytoplasm_weight = h_rho - h_psi
+        shape = self.grid.shape
         (lam_c, mu_c), (lam_n, mu_n) = self.lame_cytoplasm, self.lame_nucleus
-        stiffness = np.zeros(self.grid.shape)
+        h_rho, h_psi, mu, lam, active = (np.empty(shape) for _ in range(5))
+        kernels.mechanics_coefficients(fields.rho, fields.psi, lam_c, mu_c, lam_n, mu_n,
+                                       self.cell.nucleus_contraction, self.active_stress_scale,
+                                       h_rho, h_psi, mu, lam, active)
+        fields.h_rho, fields.h_psi = h_rho, h_psi
+        stiffness = np.zeros(shape)
         explicit = None
         for term in self.forces:
             k = term.stiffness(fields)
             if k is not None:
-                stiffness = stiffness + k
+                stiffness += k
             f = term.force(fields)
             if f is not None:
                 explicit = f if explicit is None else explicit + f
-        active = (h_rho - self.cell.nucleus_contraction * h_psi) * self.active_stress_scale
-        return Mechanics(cytoplasm_weight * mu_c + h_psi * mu_n,
-                         cytoplasm_weight * lam_c + h_psi * lam_n,
-                         stiffness, active, explicit)
+        return Mechanics(mu, lam, stiffness, active, explicit)
 
     def stress(self, strain, mechanics: Mechanics, active=True):
         """Σ components ``(xx, yy, xy)`` from real strain components.
@@ -195,23 +218,40 @@ class Model:
                          2.0 * mu * strain[2]])
 
     def stress_divergence(self, displacement_hat, mechanics: Mechanics, active=True):
-        """∇·Σ(u) in real space (8 FFTs) and the real strain used."""
-        grid, fft = self.grid, self.fft
-        strain = fft.inverse(self.geometry.strain(displacement_hat, grid))
-        stress_hat = fft.forward(self.stress(strain, mechanics, active))
-        return fft.inverse(self.geometry.stress_divergence(stress_hat, grid)), strain
+        """∇·Σ(u) in real space from û (8 FFTs) and the real strain used."""
+        fft = self.fft
+        strain_hat = fft.empty_spectral((3,))
+        kernels.strain_hats(displacement_hat, self._kxd, self._kyd, strain_hat)
+        strain = fft.inverse(strain_hat, overwrite_input=True)
+        stress = fft.empty_real((3,))
+        kernels.stress(strain, mechanics.shear_modulus, mechanics.lame_lambda,
+                       mechanics.active_stress if active else self._zeros, stress)
+        stress_hat = fft.forward(stress)
+        divergence_hat = fft.empty_spectral((2,))
+        kernels.divergence_hats(stress_hat, self._kxd, self._kyd, divergence_hat)
+        return fft.inverse(divergence_hat, overwrite_input=True), strain
 
-    def force_residual(self, displacement, displacement_hat, mechanics: Mechanics):
-        """Force imbalance ∇·Σ + F_tot at u (nN/µm³), i.e. ξ ∂t u."""
+    def force_residual(self, displacement, displacement_hat, fields: Fields,
+                       mechanics: Mechanics):
+        """Force imbalance r₀ = ∇·Σ + F_tot at u (nN/µm³ in plane stress), i.e.
+        ξ ∂t u, and the squared norms Σ(ρ r₀)², Σ(ρ b)² of it and of the
+        driving force b (see :meth:`driving_force`)."""
         divergence, _ = self.stress_divergence(displacement_hat, mechanics)
-        residual = divergence - mechanics.stiffness * displacement
+        residual = np.empty_like(divergence)
+        sums = kernels.force_residual(divergence, mechanics.stiffness, displacement, fields.rho,
+                                      fields.psi, fields.grad_rho, fields.grad_psi,
+                                      self.cell.nucleus_contraction, self.active_stress_scale,
+                                      residual)
         if mechanics.explicit_force is not None:
-            residual = residual + mechanics.explicit_force
-        return residual
+            residual += mechanics.explicit_force
+            drive = self.driving_force(fields, mechanics)
+            sums = (float(np.sum((fields.rho * residual) ** 2)),
+                    float(np.sum((fields.rho * drive) ** 2)))
+        return residual, sums[0], sums[1]
 
     def driving_force(self, fields: Fields, mechanics: Mechanics):
-        """The u-independent force density b = ∇s + F_explicit (pointwise chain
-        rule, used to normalise residuals)."""
+        """The u-independent force density b = σ0 d (h'(ρ)∇ρ − f h'(ψ)∇ψ) +
+        F_explicit (the chain rule of ∇·Σ_act), used to normalise residuals."""
         scale, f = self.active_stress_scale, self.cell.nucleus_contraction
         drive = scale * (interpolation_derivative(fields.rho) * fields.grad_rho
                          - f * interpolation_derivative(fields.psi) * fields.grad_psi)
@@ -235,31 +275,24 @@ class Model:
         return (factor * max(lam_c, lam_n, 0.0), factor * max(mu_c, mu_n),
                 factor * float(np.max(mechanics.stiffness)))
 
-    def reference_inverse(self, vector_hat, mass, lam_ref, mu_ref, k_ref):
+    def reference_inverse(self, vector_hat, mass, lam_ref, mu_ref, k_ref, overwrite=False):
         """Apply (mass + K_ref − ∇·C_ref:∇)⁻¹ to vector coefficients.
 
         For isotropic constant moduli the operator at wavevector k is
         m 1 + μ|k|² 1 + (λ + μ) k kᵀ with m = mass + K_ref, whose inverse is
         (1 − k̂k̂ᵀ)/(m + μ|k|²) + k̂k̂ᵀ/(m + (λ + 2μ)|k|²).
         """
-        grid = self.grid
-        kx, ky = grid.kx_derivative, grid.ky_derivative
-        k2 = kx * kx + ky * ky
-        m = mass + k_ref
-        transverse = 1.0 / (m + mu_ref * k2)
-        longitudinal = 1.0 / (m + (lam_ref + 2.0 * mu_ref) * k2)
-        with np.errstate(divide="ignore", invalid="ignore"):
-            projection = np.where(k2 > 0, (kx * vector_hat[0] + ky * vector_hat[1]) / k2, 0.0)
-        difference = (longitudinal - transverse) * projection
-        return np.stack([transverse * vector_hat[0] + difference * kx,
-                         transverse * vector_hat[1] + difference * ky])
+        out = vector_hat if overwrite else vector_hat.copy()
+        kernels.reference_inverse(out, self._kxd, self._kyd, mass + k_ref, lam_ref, mu_ref)
+        return out
 
     # -- diagnostics on the model ------------------------------------------
     def stress_trace(self, rho, psi, displacement):
         """tr Σ (in-plane trace, incl. the active part), nN/µm in plane stress."""
         fields = self.fields(rho, psi)
         mechanics = self.mechanics(fields)
-        strain = self.fft.inverse(self.geometry.strain(self.fft.forward(displacement), self.grid))
+        strain = self.fft.inverse(self.geometry.strain(self.fft.forward(displacement), self.grid),
+                                  overwrite_input=True)
         stress = self.stress(strain, mechanics)
         return stress[0] + stress[1]
 

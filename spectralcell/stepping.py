@@ -48,7 +48,8 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from .model import Model, double_well_derivative
+from . import kernels
+from .model import Model
 from .params import Numerics
 
 logger = logging.getLogger(__name__)
@@ -105,7 +106,7 @@ class MechanicsScheme:
     ffts_per_iteration = 0
 
     def solve(self, model: Model, mechanics, residual, mass, numerics: Numerics):
-        """Return ``(increment, increment_hat, iterations)``."""
+        """Return ``(increment, iterations)``."""
         raise NotImplementedError
 
 
@@ -115,31 +116,36 @@ class ConstantReference(MechanicsScheme):
     name = "semi-implicit"
     ffts_per_solve = 4
 
-    def solve(self, model, mechanics, residual, mass, numerics):
+    def solve(self, model, mechanics, residual, mass, numerics, floor=0.0):
         reference = model.reference_moduli(mechanics)
-        increment_hat = model.reference_inverse(model.fft.forward(residual), mass, *reference)
-        return model.fft.inverse(increment_hat), increment_hat, 0
+        increment_hat = model.reference_inverse(model.fft.forward(residual), mass, *reference,
+                                                overwrite=True)
+        return model.fft.inverse(increment_hat), 0
 
 
 class PreconditionedCG(MechanicsScheme):
     """Conjugate gradients on the variable-coefficient system.
 
     The operator is symmetric positive definite (mass + springs + elastic
-    energy), the preconditioner the constant-reference inverse. Stops when
-    ‖r‖ ≤ ``cg_tolerance`` ‖r₀‖.
+    energy); the preconditioner is the constant-reference Fourier inverse plus
+    the inverse of the operator's diagonal (additive, so that regions far
+    softer than the reference, outside the cell and in the interface tails,
+    are preconditioned too). Stops when ‖r‖ ≤ max(``cg_tolerance`` ‖r₀‖,
+    floor), the floor being a tenth of the equilibrium tolerance in units of
+    the driving force: near equilibrium the inner solve costs little.
     """
 
     name = "implicit-pcg"
     ffts_per_solve = 0
     ffts_per_iteration = 12
 
-    def solve(self, model, mechanics, residual, mass, numerics):
+    def solve(self, model, mechanics, residual, mass, numerics, floor=0.0):
         fft = model.fft
         reference = model.reference_moduli(mechanics)
         jacobi = self.jacobi(model, mechanics, mass) if self.additive else None
 
         def precondition(r):
-            z_hat = model.reference_inverse(fft.forward(r), mass, *reference)
+            z_hat = model.reference_inverse(fft.forward(r), mass, *reference, overwrite=True)
             z = fft.inverse(z_hat)
             if jacobi is None:
                 return z, z_hat
@@ -150,12 +156,14 @@ class PreconditionedCG(MechanicsScheme):
         norm0 = math.sqrt(float(np.vdot(r, r)))
         increment = np.zeros_like(r)
         if norm0 == 0.0:
-            return increment, fft.forward(increment), 0
+            return increment, 0
         z, z_hat = precondition(r)
         p, p_hat = z, z_hat
         rz = float(np.vdot(r, z))
-        target = numerics.cg_tolerance * norm0
+        target = max(numerics.cg_tolerance * norm0, floor)
         iterations = 0
+        if norm0 <= floor:
+            return increment, 0
         while iterations < numerics.cg_max_iterations:
             ap = model.apply_operator(p, p_hat, mechanics, mass)
             alpha = rz / float(np.vdot(p, ap))
@@ -173,7 +181,7 @@ class PreconditionedCG(MechanicsScheme):
         else:
             logger.warning("CG stopped at cg_max_iterations = %d with relative residual %.3g",
                            numerics.cg_max_iterations, math.sqrt(float(np.vdot(r, r))) / norm0)
-        return increment, fft.forward(increment), iterations
+        return increment, iterations
 
     additive = True
 
@@ -215,8 +223,8 @@ class Stepper:
         grid = model.grid
         cell = model.cell
         self.stabilisation = 2.0 * cell.well_depth
-        self._diffusion_symbol = cell.diffusion * grid.k_squared
-        self.ffts_per_step = 12 + 8 + self.scheme.ffts_per_solve + 4
+        # phase-field derivatives 12, û 2, force residual 8, solve, phase update 4
+        self.ffts_per_step = 12 + 2 + 8 + self.scheme.ffts_per_solve + 4
 
     def __repr__(self):
         return f"Stepper({self.scheme.name}, dt = {self.numerics.dt:g} s, model = {self.model!r})"
@@ -233,17 +241,15 @@ class Stepper:
         model = self.model
         fields = model.fields(state.rho, state.psi)
         mechanics = model.mechanics(fields)
-        r0 = model.force_residual(state.displacement, model.fft.forward(state.displacement),
-                                  mechanics)
-        return self._relative(state.rho, r0, model.driving_force(fields, mechanics))
+        _, residual_sq, drive_sq = model.force_residual(
+            state.displacement, model.fft.forward(state.displacement), fields, mechanics)
+        return self._relative(residual_sq, drive_sq)
 
     @staticmethod
-    def _relative(rho, residual, drive):
-        denominator = float(np.sqrt(np.sum((rho * drive) ** 2)))
-        numerator = float(np.sqrt(np.sum((rho * residual) ** 2)))
-        if denominator == 0.0:
-            return 0.0 if numerator == 0.0 else math.inf
-        return numerator / denominator
+    def _relative(residual_sq, drive_sq):
+        if drive_sq == 0.0:
+            return 0.0 if residual_sq == 0.0 else math.inf
+        return math.sqrt(residual_sq / drive_sq)
 
     def step(self, state: State, dt_limit: float | None = None):
         """One accepted step; returns ``(new_state, StepInfo)``.
@@ -258,18 +264,18 @@ class Stepper:
         fields = model.fields(state.rho, state.psi)
         mechanics = model.mechanics(fields)
         u_hat = fft.forward(state.displacement)
-        r0 = model.force_residual(state.displacement, u_hat, mechanics)
-        residual = self._relative(state.rho, r0, model.driving_force(fields, mechanics))
+        r0, residual_sq, drive_sq = model.force_residual(state.displacement, u_hat, fields,
+                                                         mechanics)
+        residual = self._relative(residual_sq, drive_sq)
         limit = numerics.max_phase_change
         rejected, iterations = 0, 0
+        # an inner solve need not go below a tenth of the equilibrium tolerance
+        floor = 0.1 * numerics.equilibrium_tolerance * math.sqrt(drive_sq) if drive_sq else 0.0
         while True:
-            increment, _, its = self.scheme.solve(model, mechanics, r0, cell.friction / dt,
-                                                  numerics)
+            increment, its = self.scheme.solve(model, mechanics, r0, cell.friction / dt, numerics,
+                                               floor)
             iterations += its
-            change = max(float(np.max(np.abs(increment[0] * fields.grad_rho[0]
-                                             + increment[1] * fields.grad_rho[1]))),
-                         float(np.max(np.abs(increment[0] * fields.grad_psi[0]
-                                             + increment[1] * fields.grad_psi[1]))))
+            change = kernels.advective_change(increment, fields.grad_rho, fields.grad_psi)
             if not math.isfinite(change):
                 raise NonFiniteError(
                     f"the displacement became non-finite at step {state.step + 1}, "
@@ -279,21 +285,22 @@ class Stepper:
                 break
             dt *= max(0.1, 0.9 * limit / change)
             rejected += 1
+        # phase fields: (1/Δt + S − DΔ) φ⁺ = φ/Δt + S φ + N(φ, v), v = δ/Δt
         velocity = increment / dt
-        new_phase = []
-        symbol = 1.0 / dt + self.stabilisation + self._diffusion_symbol
-        for phi, phi_hat, grad, hessian in ((state.rho, fields.rho_hat, fields.grad_rho,
-                                             fields.hessian_rho),
-                                            (state.psi, fields.psi_hat, fields.grad_psi,
-                                             fields.hessian_psi)):
-            explicit = model.phase_field_explicit(phi, grad, hessian, velocity)
-            explicit += self.stabilisation * phi
-            new_phase.append((phi_hat / dt, explicit))
-        explicit_hat = fft.forward(np.stack([e for _, e in new_phase]))
-        rho_new, psi_new = fft.inverse((np.stack([a for a, _ in new_phase]) + explicit_hat)
-                                       / symbol)
-        displacement = state.displacement + increment
-        self._check(rho_new, psi_new, displacement, state, dt)
+        explicit = fft.empty_real((2,))
+        for index, (phi, grad, hessian) in enumerate(
+                ((state.rho, fields.grad_rho, fields.hessian_rho),
+                 (state.psi, fields.grad_psi, fields.hessian_psi))):
+            kernels.phase_explicit(phi, grad, hessian, velocity, cell.diffusion,
+                                   cell.well_depth, self.stabilisation,
+                                   model._gradient_floor, explicit[index])
+        explicit_hat = fft.forward(explicit)
+        kernels.phase_update(fields.hats, explicit_hat, 1.0 / dt, self.stabilisation,
+                             cell.diffusion, model._kx, model._ky)
+        rho_new, psi_new = fft.inverse(explicit_hat, overwrite_input=True)
+        displacement = np.empty_like(increment)
+        finite, largest = kernels.add_and_check(state.displacement, increment, displacement)
+        self._check(rho_new, psi_new, finite, largest, state, dt)
         if numerics.adaptive and change > 0:
             dt_next = min(numerics.dt, dt * min(2.0, 0.9 * limit / change))
         else:
@@ -304,15 +311,16 @@ class Stepper:
             + rejected * self.scheme.ffts_per_solve
         return new_state, StepInfo(dt, residual, change, rejected, iterations, ffts)
 
-    def _check(self, rho, psi, displacement, state, dt):
-        for name, value in (("rho", rho), ("psi", psi), ("displacement", displacement)):
-            if not np.all(np.isfinite(value)):
+    def _check(self, rho, psi, displacement_finite, largest_displacement, state, dt):
+        for name, finite in (("rho", kernels.all_finite(rho)), ("psi", kernels.all_finite(psi)),
+                             ("displacement", displacement_finite)):
+            if not finite:
                 raise NonFiniteError(
                     f"{name} became non-finite at step {state.step + 1}, "
                     f"t = {state.time + dt:.6g} s (dt = {dt:.3g} s); reduce dt, "
                     "max_phase_change, or use scheme='implicit-pcg'")
         size = max(self.model.grid.lengths)
-        if np.max(np.abs(displacement)) > size:
+        if largest_displacement > size:
             raise NonFiniteError(
                 f"the displacement exceeds the domain size {size:g} µm at step "
                 f"{state.step + 1}, t = {state.time + dt:.6g} s; the run is unstable: "

@@ -1,0 +1,137 @@
+"""Cost of the adhered-disk set-up (MODEL.md 1a): one line of JSON.
+
+    python benchmarks/adhered_disk.py --grid 512 [--scheme semi-implicit] [--dt 0.01]
+
+Fields:
+
+``fft_ms``
+    one real 2D FFT (rfft2) of the grid with the run's engine, timed in this
+    process (best of several repeats).
+``ms_per_step``, ``fft_equivalents_per_step``
+    mean wall time of a step (and ÷ fft_ms) over the run.
+``steps_to_equilibrium``, ``seconds_to_equilibrium``, ``fft_equivalents_to_equilibrium``
+    from rest until the edge displacement u_r(r_C) stays within 0.1 % of
+    its final value (the final value is that of the converged run).
+``iterations_per_step``, ``fft_equivalents_per_iteration``
+    for schemes with an inner solve (``implicit-pcg``).
+
+Ratios to one FFT are the numbers to compare across machines.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import sys
+import time
+
+import numpy as np
+
+sys.path.insert(0, os.path.join(os.path.dirname(__file__), ".."))
+
+import spectralcell as sc  # noqa: E402
+from spectralcell import diagnostics  # noqa: E402
+from spectralcell.stepping import integrate  # noqa: E402
+
+
+def time_call(function, repeats=7, number=None):
+    """Best mean time (s) of ``function()`` over ``repeats`` batches."""
+    if number is None:
+        start = time.perf_counter()
+        function()
+        once = time.perf_counter() - start
+        number = max(1, int(0.2 / max(once, 1e-6)))
+    best = np.inf
+    for _ in range(repeats):
+        start = time.perf_counter()
+        for _ in range(number):
+            function()
+        best = min(best, (time.perf_counter() - start) / number)
+    return best
+
+
+def main(argv=None):
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--grid", type=int, default=512)
+    parser.add_argument("--scheme", default="semi-implicit")
+    parser.add_argument("--dt", type=float, default=0.01)
+    parser.add_argument("--t-end", type=float, default=20.0)
+    parser.add_argument("--tolerance", type=float, default=None,
+                        help="equilibrium tolerance of the run (default: the set-up's)")
+    parser.add_argument("--threads", type=int, default=1)
+    args = parser.parse_args(argv)
+
+    settings = dict(grid=args.grid, scheme=args.scheme, dt=args.dt, t_end=args.t_end,
+                    fft_threads=args.threads)
+    if args.tolerance is not None:
+        settings["equilibrium_tolerance"] = args.tolerance
+    run = sc.setups.adhered_disk(**settings)
+    model, stepper = run.model, run.stepper
+    grid = model.grid
+    rng = np.random.default_rng(0)
+    field = rng.standard_normal(grid.shape)
+    model.fft.forward(field)  # plan
+    fft_seconds = time_call(lambda: model.fft.forward(field))
+
+    walls, edges = [], []
+    last = [time.perf_counter()]
+
+    def callback(state, info):
+        now = time.perf_counter()
+        walls.append(now - last[0])
+        edges.append(diagnostics.edge_displacement(state.rho, state.displacement, grid))
+        last[0] = time.perf_counter()
+
+    last[0] = time.perf_counter()
+    state, history = integrate(stepper, run.state, run.t_end, until_equilibrium=True,
+                               progress=False, callback=callback)
+    edges = np.asarray(edges)
+    final = edges[-1]
+    inside = np.abs(edges / final - 1.0) <= 1e-3
+    outside = np.nonzero(~inside)[0]
+    steps_to_equilibrium = int(outside[-1] + 2) if outside.size else 1
+    steps_to_equilibrium = min(steps_to_equilibrium, len(edges))
+    seconds = float(np.sum(walls[:steps_to_equilibrium]))
+    ms_per_step = 1e3 * float(np.mean(walls))
+
+    result = {
+        "benchmark": "adhered_disk", "grid": args.grid, "scheme": args.scheme,
+        "dt_max": args.dt, "fft_backend": model.fft.backend, "threads": args.threads,
+        "fft_ms": 1e3 * fft_seconds,
+        "ms_per_step": ms_per_step,
+        "fft_equivalents_per_step": ms_per_step / (1e3 * fft_seconds),
+        "steps_to_equilibrium": steps_to_equilibrium,
+        "simulated_time_to_equilibrium": float(history.time[steps_to_equilibrium - 1]),
+        "seconds_to_equilibrium": seconds,
+        "fft_equivalents_to_equilibrium": seconds / fft_seconds,
+        "steps_run": history.steps, "converged": history.converged,
+        "final_residual": float(history.residual[-1]),
+        "final_edge_displacement": float(final),
+        "rejected_steps": int(np.sum(history.rejected)),
+    }
+    if stepper.scheme.ffts_per_iteration:
+        fields = model.fields(state.rho, state.psi)
+        mechanics = model.mechanics(fields)
+        mass = model.cell.friction / args.dt
+        u = state.displacement
+        u_hat = model.fft.forward(u)
+        reference = model.reference_moduli(mechanics)
+        jacobi = stepper.scheme.jacobi(model, mechanics, mass)
+
+        def iteration():
+            model.apply_operator(u, u_hat, mechanics, mass)
+            z_hat = model.reference_inverse(model.fft.forward(u), mass, *reference,
+                                            overwrite=True)
+            z = model.fft.inverse(z_hat) + jacobi * u
+            model.fft.forward(jacobi * u)
+            return z
+
+        iteration_seconds = time_call(iteration, repeats=3)
+        result["iterations_per_step"] = float(np.mean(history.iterations))
+        result["fft_equivalents_per_iteration"] = iteration_seconds / fft_seconds
+    print(json.dumps(result))
+
+
+if __name__ == "__main__":
+    main()

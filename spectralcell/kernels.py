@@ -1,0 +1,241 @@
+"""Fused element-wise kernels of the time step (numba).
+
+A semi-implicit step needs about 26 real FFTs; done with plain numpy, the
+element-wise work around them (≈ 200 passes over the grid, most allocating a
+temporary) costs more than the FFTs themselves. Each kernel here makes one
+pass over the grid and computes what would otherwise be a dozen numpy
+expressions. They are compiled once per installation (``cache=True``).
+
+Every kernel states the formula it evaluates; the readable numpy
+definitions live in :mod:`spectralcell.model` and the tests compare both.
+Arrays are 2D ``(ny, nx)`` real fields or ``(ny, nx//2+1)`` rfft2
+coefficients; stacks have the component first.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from numba import njit
+
+_jit = njit(cache=True, nogil=True, fastmath=False, boundscheck=False)
+
+
+@_jit
+def phase_derivative_hats(rho_hat, psi_hat, kx, ky, kxd, kyd, out):
+    """out[0:2] = i k ρ̂ (gradient), out[2:4] = i k ψ̂, out[4:7] = (−kx², −ky²,
+    −kx ky) ρ̂ (Hessian xx, yy, xy), out[7:10] the same for ψ̂.
+
+    ``kx``/``ky`` are the full wavenumbers, ``kxd``/``kyd`` those of first
+    derivatives (Nyquist zero); 1D arrays of length nx//2+1 and ny.
+    """
+    ny, nk = rho_hat.shape
+    for j in range(ny):
+        kyj, kydj = ky[j], kyd[j]
+        for i in range(nk):
+            kxi, kxdi = kx[i], kxd[i]
+            a = rho_hat[j, i]
+            b = psi_hat[j, i]
+            out[0, j, i] = 1j * kxdi * a
+            out[1, j, i] = 1j * kydj * a
+            out[2, j, i] = 1j * kxdi * b
+            out[3, j, i] = 1j * kydj * b
+            out[4, j, i] = -kxi * kxi * a
+            out[5, j, i] = -kyj * kyj * a
+            out[6, j, i] = -kxdi * kydj * a
+            out[7, j, i] = -kxi * kxi * b
+            out[8, j, i] = -kyj * kyj * b
+            out[9, j, i] = -kxdi * kydj * b
+
+
+@_jit
+def mechanics_coefficients(rho, psi, lam_c, mu_c, lam_n, mu_n, contraction, active_scale,
+                           h_rho, h_psi, mu, lam, active):
+    """h(ρ), h(ψ) with h(φ) = φ²(3 − 2φ); μ = (h_ρ − h_ψ) μ_C + h_ψ μ_N (same
+    for λ); s = (h_ρ − f h_ψ) σ0 d."""
+    ny, nx = rho.shape
+    for j in range(ny):
+        for i in range(nx):
+            r = rho[j, i]
+            p = psi[j, i]
+            hr = r * r * (3.0 - 2.0 * r)
+            hp = p * p * (3.0 - 2.0 * p)
+            h_rho[j, i] = hr
+            h_psi[j, i] = hp
+            mu[j, i] = (hr - hp) * mu_c + hp * mu_n
+            lam[j, i] = (hr - hp) * lam_c + hp * lam_n
+            active[j, i] = (hr - contraction * hp) * active_scale
+
+
+@_jit
+def strain_hats(u_hat, kxd, kyd, out):
+    """(ε̂_xx, ε̂_yy, ε̂_xy) = (i kx û_x, i ky û_y, ½ i (ky û_x + kx û_y))."""
+    ny, nk = u_hat.shape[1], u_hat.shape[2]
+    for j in range(ny):
+        kyj = kyd[j]
+        for i in range(nk):
+            kxi = kxd[i]
+            a = u_hat[0, j, i]
+            b = u_hat[1, j, i]
+            out[0, j, i] = 1j * kxi * a
+            out[1, j, i] = 1j * kyj * b
+            out[2, j, i] = 0.5j * (kyj * a + kxi * b)
+
+
+@_jit
+def stress(strain, mu, lam, active, out):
+    """σ = 2 μ ε + (λ tr ε + s) 1, components (xx, yy, xy)."""
+    ny, nx = mu.shape
+    for j in range(ny):
+        for i in range(nx):
+            exx = strain[0, j, i]
+            eyy = strain[1, j, i]
+            m2 = 2.0 * mu[j, i]
+            iso = lam[j, i] * (exx + eyy) + active[j, i]
+            out[0, j, i] = m2 * exx + iso
+            out[1, j, i] = m2 * eyy + iso
+            out[2, j, i] = m2 * strain[2, j, i]
+
+
+@_jit
+def divergence_hats(stress_hat, kxd, kyd, out):
+    """∇·σ: (i kx σ̂_xx + i ky σ̂_xy, i kx σ̂_xy + i ky σ̂_yy)."""
+    ny, nk = stress_hat.shape[1], stress_hat.shape[2]
+    for j in range(ny):
+        kyj = kyd[j]
+        for i in range(nk):
+            kxi = kxd[i]
+            sxy = stress_hat[2, j, i]
+            out[0, j, i] = 1j * (kxi * stress_hat[0, j, i] + kyj * sxy)
+            out[1, j, i] = 1j * (kxi * sxy + kyj * stress_hat[1, j, i])
+
+
+@_jit
+def force_residual(divergence, stiffness, u, rho, psi, grad_rho, grad_psi, contraction,
+                   active_scale, out):
+    """r₀ = ∇·Σ − K u into ``out``; returns (Σ(ρ r₀)², Σ(ρ b)²) with the
+    driving force b = σ0 d (h'(ρ) ∇ρ − f h'(ψ) ∇ψ), h'(φ) = 6φ(1 − φ)."""
+    ny, nx = rho.shape
+    residual_sum = 0.0
+    drive_sum = 0.0
+    for j in range(ny):
+        for i in range(nx):
+            k = stiffness[j, i]
+            r = rho[j, i]
+            p = psi[j, i]
+            rx = divergence[0, j, i] - k * u[0, j, i]
+            ry = divergence[1, j, i] - k * u[1, j, i]
+            out[0, j, i] = rx
+            out[1, j, i] = ry
+            dr = 6.0 * r * (1.0 - r)
+            dp = contraction * 6.0 * p * (1.0 - p)
+            bx = active_scale * (dr * grad_rho[0, j, i] - dp * grad_psi[0, j, i])
+            by = active_scale * (dr * grad_rho[1, j, i] - dp * grad_psi[1, j, i])
+            residual_sum += r * r * (rx * rx + ry * ry)
+            drive_sum += r * r * (bx * bx + by * by)
+    return residual_sum, drive_sum
+
+
+@_jit
+def reference_inverse(vector_hat, kxd, kyd, mass, lam_ref, mu_ref):
+    """In place: v̂ ← (1 − k̂k̂ᵀ) v̂/(m + μ|k|²) + k̂k̂ᵀ v̂/(m + (λ + 2μ)|k|²),
+    the inverse of m 1 + μ|k|² 1 + (λ + μ) k kᵀ (m includes K_ref)."""
+    ny, nk = vector_hat.shape[1], vector_hat.shape[2]
+    longitudinal_modulus = lam_ref + 2.0 * mu_ref
+    for j in range(ny):
+        kyj = kyd[j]
+        for i in range(nk):
+            kxi = kxd[i]
+            k2 = kxi * kxi + kyj * kyj
+            a = vector_hat[0, j, i]
+            b = vector_hat[1, j, i]
+            transverse = 1.0 / (mass + mu_ref * k2)
+            if k2 > 0.0:
+                longitudinal = 1.0 / (mass + longitudinal_modulus * k2)
+                projection = (kxi * a + kyj * b) / k2 * (longitudinal - transverse)
+            else:
+                projection = 0.0
+            vector_hat[0, j, i] = transverse * a + projection * kxi
+            vector_hat[1, j, i] = transverse * b + projection * kyj
+
+
+@_jit
+def advective_change(increment, grad_rho, grad_psi):
+    """max over the grid of |δ·∇ρ| and |δ·∇ψ| (NaN propagates)."""
+    ny, nx = grad_rho.shape[1], grad_rho.shape[2]
+    largest = 0.0
+    for j in range(ny):
+        for i in range(nx):
+            dx = increment[0, j, i]
+            dy = increment[1, j, i]
+            a = abs(dx * grad_rho[0, j, i] + dy * grad_rho[1, j, i])
+            b = abs(dx * grad_psi[0, j, i] + dy * grad_psi[1, j, i])
+            if not (a <= largest):
+                largest = a
+            if not (b <= largest):
+                largest = b
+    return largest
+
+
+@_jit
+def phase_explicit(phi, grad, hessian, velocity, diffusion, well_depth, stabilisation,
+                   gradient_floor, out):
+    """N + Sφ with N = D (n·H·n − Δφ) − c g'(φ) − v·∇φ,
+    n·H·n = (φx² φxx + φy² φyy + 2 φx φy φxy)/(|∇φ|² + floor),
+    g'(φ) = 2φ(1 − φ)(1 − 2φ)."""
+    ny, nx = phi.shape
+    for j in range(ny):
+        for i in range(nx):
+            gx = grad[0, j, i]
+            gy = grad[1, j, i]
+            hxx = hessian[0, j, i]
+            hyy = hessian[1, j, i]
+            hxy = hessian[2, j, i]
+            gx2 = gx * gx
+            gy2 = gy * gy
+            normal = (gx2 * hxx + gy2 * hyy + 2.0 * gx * gy * hxy) / (gx2 + gy2 + gradient_floor)
+            p = phi[j, i]
+            well = 2.0 * p * (1.0 - p) * (1.0 - 2.0 * p)
+            advection = velocity[0, j, i] * gx + velocity[1, j, i] * gy
+            out[j, i] = (diffusion * (normal - hxx - hyy) - well_depth * well - advection
+                         + stabilisation * p)
+
+
+@_jit
+def phase_update(phi_hat, explicit_hat, inverse_dt, stabilisation, diffusion, kx, ky):
+    """In place: Ê ← (φ̂/Δt + Ê)/(1/Δt + S + D|k|²) for a stack of fields."""
+    m, ny, nk = explicit_hat.shape
+    for j in range(ny):
+        ky2 = ky[j] * ky[j]
+        for i in range(nk):
+            symbol = 1.0 / (inverse_dt + stabilisation + diffusion * (kx[i] * kx[i] + ky2))
+            for f in range(m):
+                explicit_hat[f, j, i] = (phi_hat[f, j, i] * inverse_dt + explicit_hat[f, j, i]) \
+                    * symbol
+
+
+@_jit
+def add_and_check(u, increment, out):
+    """out = u + δ; returns (all finite, max |out|)."""
+    m, ny, nx = u.shape
+    finite = True
+    largest = 0.0
+    for f in range(m):
+        for j in range(ny):
+            for i in range(nx):
+                value = u[f, j, i] + increment[f, j, i]
+                out[f, j, i] = value
+                if not np.isfinite(value):
+                    finite = False
+                elif abs(value) > largest:
+                    largest = abs(value)
+    return finite, largest
+
+
+@_jit
+def all_finite(a):
+    """True if every entry of a real array is finite."""
+    flat = a.ravel()
+    for i in range(flat.size):
+        if not np.isfinite(flat[i]):
+            return False
+    return True
