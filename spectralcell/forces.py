@@ -92,7 +92,9 @@ class Suppression(ForceTerm):
         self.suppression = check_number("suppression", suppression, "nN·s/µm³", 0.0)
 
     def stiffness(self, fields):
-        return self.suppression * (1.0 - fields.h_rho)
+        out = np.subtract(1.0, fields.h_rho)
+        out *= self.suppression
+        return out
 
     @property
     def maximum(self) -> float:

@@ -71,14 +71,30 @@ class Fields:
     grad_psi: np.ndarray
     hessian_rho: np.ndarray
     hessian_psi: np.ndarray
-    h_rho: np.ndarray = None
-    h_psi: np.ndarray = None
+    _h_rho: np.ndarray = None
+    _h_psi: np.ndarray = None
 
-    def __post_init__(self):
-        if self.h_rho is None:
-            self.h_rho = interpolation(self.rho)
-        if self.h_psi is None:
-            self.h_psi = interpolation(self.psi)
+    @property
+    def h_rho(self):
+        """h(ρ), computed on first use (Model.mechanics sets it from its kernel)."""
+        if self._h_rho is None:
+            self._h_rho = interpolation(self.rho)
+        return self._h_rho
+
+    @h_rho.setter
+    def h_rho(self, value):
+        self._h_rho = value
+
+    @property
+    def h_psi(self):
+        """h(ψ)."""
+        if self._h_psi is None:
+            self._h_psi = interpolation(self.psi)
+        return self._h_psi
+
+    @h_psi.setter
+    def h_psi(self, value):
+        self._h_psi = value
 
     @property
     def rho_hat(self):
@@ -237,7 +253,7 @@ class Model:
         ξ ∂t u, and the squared norms Σ(ρ r₀)², Σ(ρ b)² of it and of the
         driving force b (see :meth:`driving_force`)."""
         divergence, _ = self.stress_divergence(displacement_hat, mechanics)
-        residual = np.empty_like(divergence)
+        residual = self.fft.empty_real((2,))
         sums = kernels.force_residual(divergence, mechanics.stiffness, displacement, fields.rho,
                                       fields.psi, fields.grad_rho, fields.grad_psi,
                                       self.cell.nucleus_contraction, self.active_stress_scale,

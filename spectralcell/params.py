@@ -224,7 +224,7 @@ class Numerics(_Parameters):
     """
 
     dt: float = _param(1e-3, units.TIME, 0.0, 10.0, low_open=True, doc="time step")
-    scheme: str = field(default="semi-implicit", metadata={"choices": SCHEMES})
+    scheme: str = field(default="implicit-pcg", metadata={"choices": SCHEMES})
     adaptive: int = _param(1, "1", 0, 1, doc="limit the advective change per step (1) or not (0)")
     max_phase_change: float = _param(0.02, "1", 0.0, 0.5, low_open=True,
                                      doc="largest advective phase-field change per step")

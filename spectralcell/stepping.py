@@ -298,7 +298,7 @@ class Stepper:
         kernels.phase_update(fields.hats, explicit_hat, 1.0 / dt, self.stabilisation,
                              cell.diffusion, model._kx, model._ky)
         rho_new, psi_new = fft.inverse(explicit_hat, overwrite_input=True)
-        displacement = np.empty_like(increment)
+        displacement = fft.empty_real((2,))
         finite, largest = kernels.add_and_check(state.displacement, increment, displacement)
         self._check(rho_new, psi_new, finite, largest, state, dt)
         if numerics.adaptive and change > 0:

@@ -46,11 +46,16 @@ PARAMETERS = {p.name: p for p in (
     Parameter("suppression", 0.014, "nN·s/µm³", 0.0, None, doc="γ"),
     Parameter("t_end", 20.0, "s", 0.0, None, low_open=True,
               doc="largest simulated time (the run stops at equilibrium)"),
-    Parameter("scheme", "semi-implicit", choices=SCHEMES, doc="mechanics scheme"),
+    Parameter("scheme", "implicit-pcg", choices=SCHEMES,
+              doc="mechanics scheme (semi-implicit: cheaper steps, slower equilibrium)"),
     Parameter("equilibrium_tolerance", 2e-3, "1", 0.0, 1.0, low_open=True,
               doc="relative force residual that ends the run"),
     Parameter("max_phase_change", 0.02, "1", 0.0, 0.5, low_open=True,
               doc="adaptive-step bound on the advective phase-field change"),
+    Parameter("stop_at_equilibrium", 1, "1", 0, 1, integer=True,
+              doc="1: end the run at mechanical equilibrium; 0: run to t_end"),
+    Parameter("adaptive", 1, "1", 0, 1, integer=True,
+              doc="1: shorten steps in fast transients (accuracy); 0: fixed dt"),
     Parameter("fft_backend", "auto", choices=("auto", "pyfftw", "scipy"), doc="FFT library"),
     Parameter("fft_threads", 1, "1", 1, 256, integer=True, doc="threads per FFT"),
 )}
@@ -120,7 +125,7 @@ def adhered_disk(**parameters) -> Run:
                 friction=p["friction"], suppression=p["suppression"], interface_width=width)
     numerics = Numerics(dt=p["dt"], scheme=p["scheme"],
                         equilibrium_tolerance=p["equilibrium_tolerance"],
-                        max_phase_change=p["max_phase_change"],
+                        max_phase_change=p["max_phase_change"], adaptive=p["adaptive"],
                         fft_backend=p["fft_backend"], fft_threads=p["fft_threads"])
     ring_radius = p["ring_radius_ratio"] * radius
     if ring_radius > 0:
@@ -148,7 +153,8 @@ def adhered_disk(**parameters) -> Run:
         "cell_volume": lambda s: area(s.rho),
         "nucleus_volume": lambda s: area(s.psi),
     }
-    return Run(NAME, p, model, stepper, state, p["t_end"], True, _postprocess,
+    return Run(NAME, p, model, stepper, state, p["t_end"], bool(p["stop_at_equilibrium"]),
+               _postprocess,
                title=f"Adhered disk, E_N/E_C = {p['stiffness_ratio']:g}, R_N/R_C = "
                      f"{p['nucleus_radius_ratio']:g}, R_Y/R_C = {p['ring_radius_ratio']:g}, "
                      f"f = {p['f']:g}",
