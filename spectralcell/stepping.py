@@ -345,6 +345,9 @@ class History:
     ffts: int = 0
     steps: int = 0
     converged: bool = False
+    #: residual of the final state when the run stopped at equilibrium, else
+    #: the residual at the start of the last step
+    final_residual: float = float("nan")
 
     def record(self, state, info, diagnostics):
         self.time.append(state.time)
@@ -409,9 +412,11 @@ def integrate(stepper: Stepper, state: State, t_end: float, *, until_equilibrium
                 error.state, error.history = state, history
                 raise
             history.ffts += info.ffts
+            history.final_residual = info.residual
             if until_equilibrium and info.residual <= tolerance:
                 history.converged = True
-                history.record(state, info, {k: f(state) for k, f in diagnostics.items()})
+                if history.steps == 0 or history.steps % every:
+                    history.record(state, info, {k: f(state) for k, f in diagnostics.items()})
                 break
             state = new_state
             history.steps += 1

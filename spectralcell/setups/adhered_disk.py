@@ -208,6 +208,9 @@ def _postprocess(run: Run, state, history, elapsed) -> xr.Dataset:
         "steps": (history.steps, "1", "time steps taken"),
         "fft_count": (history.ffts, "1", "FFTs performed (estimate from the step structure)"),
         "converged": (int(history.converged), "1", "1 if the equilibrium test was met"),
+        "final_residual": (history.final_residual, "1",
+                           "equilibrium residual of the final state if converged, else at "
+                           "the start of the last step"),
     }
     for name, (value, unit, long_name) in scalars.items():
         ds[name] = ((), value, {"units": unit, "long_name": long_name})
