@@ -6,7 +6,9 @@ Fields:
 
 ``fft_ms``
     one real 2D FFT (rfft2) of the grid with the run's engine, timed in this
-    process (best of several repeats).
+    process (best of several repeats) on fields taken in turn from a pool
+    larger than the CPU caches, as in a step; ``fft_ms_in_cache`` times one
+    field transformed again and again (faster: it stays in cache).
 ``ms_per_step``, ``fft_equivalents_per_step``
     mean wall time of a step (and ÷ fft_ms) over the run.
 ``steps_to_equilibrium``, ``seconds_to_equilibrium``, ``fft_equivalents_to_equilibrium``
@@ -54,7 +56,7 @@ def time_call(function, repeats=7, number=None):
 def main(argv=None):
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--grid", type=int, default=512)
-    parser.add_argument("--scheme", default="semi-implicit")
+    parser.add_argument("--scheme", default="implicit-pcg")
     parser.add_argument("--dt", type=float, default=0.01)
     parser.add_argument("--t-end", type=float, default=20.0)
     parser.add_argument("--tolerance", type=float, default=None,
@@ -70,9 +72,14 @@ def main(argv=None):
     model, stepper = run.model, run.stepper
     grid = model.grid
     rng = np.random.default_rng(0)
-    field = rng.standard_normal(grid.shape)
-    model.fft.forward(field)  # plan
-    fft_seconds = time_call(lambda: model.fft.forward(field))
+    # A step transforms fields that are not in cache: time one FFT the same
+    # way, cycling through a pool of distinct fields larger than the caches;
+    # the in-cache time of one repeated field is reported too.
+    pool = [rng.standard_normal(grid.shape) for _ in range(max(4, (64 << 20) // (8 * grid.shape[0] * grid.shape[1])))]
+    model.fft.forward(pool[0])  # plan
+    cycle = iter(range(10 ** 9))
+    fft_seconds = time_call(lambda: model.fft.forward(pool[next(cycle) % len(pool)]))
+    fft_in_cache = time_call(lambda: model.fft.forward(pool[0]))
 
     walls, edges = [], []
     last = [time.perf_counter()]
@@ -99,37 +106,43 @@ def main(argv=None):
         "benchmark": "adhered_disk", "grid": args.grid, "scheme": args.scheme,
         "dt_max": args.dt, "fft_backend": model.fft.backend, "threads": args.threads,
         "fft_ms": 1e3 * fft_seconds,
+        "fft_ms_in_cache": 1e3 * fft_in_cache,
         "ms_per_step": ms_per_step,
         "fft_equivalents_per_step": ms_per_step / (1e3 * fft_seconds),
+        "fft_equivalents_per_step_in_cache": ms_per_step / (1e3 * fft_in_cache),
+        "ffts_per_step_counted": history.ffts / max(history.steps, 1),
         "steps_to_equilibrium": steps_to_equilibrium,
         "simulated_time_to_equilibrium": float(history.time[steps_to_equilibrium - 1]),
         "seconds_to_equilibrium": seconds,
         "fft_equivalents_to_equilibrium": seconds / fft_seconds,
+        "fft_equivalents_to_equilibrium_in_cache": seconds / fft_in_cache,
         "steps_run": history.steps, "converged": history.converged,
         "final_residual": float(history.residual[-1]),
         "final_edge_displacement": float(final),
         "rejected_steps": int(np.sum(history.rejected)),
     }
     if stepper.scheme.ffts_per_iteration:
+        # one inner iteration: the difference of solves capped at 15 and 5
+        # iterations (same state, a tolerance that is never met), over 10
+        import dataclasses
+
         fields = model.fields(state.rho, state.psi)
         mechanics = model.mechanics(fields)
         mass = model.cell.friction / args.dt
-        u = state.displacement
-        u_hat = model.fft.forward(u)
-        reference = model.reference_moduli(mechanics)
-        jacobi = stepper.scheme.jacobi(model, mechanics, mass)
+        r0, _, _ = model.force_residual(state.displacement, model.fft.forward(state.displacement),
+                                        fields, mechanics)
+        r0 = r0 + 1e-3 * np.abs(r0).max() * rng.standard_normal(r0.shape)
 
-        def iteration():
-            model.apply_operator(u, u_hat, mechanics, mass)
-            z_hat = model.reference_inverse(model.fft.forward(u), mass, *reference,
-                                            overwrite=True)
-            z = model.fft.inverse(z_hat) + jacobi * u
-            model.fft.forward(jacobi * u)
-            return z
+        def capped(n):
+            numerics = dataclasses.replace(stepper.numerics, cg_tolerance=1e-300,
+                                           cg_max_iterations=n)
+            return lambda: stepper.scheme.solve(model, mechanics, r0, mass, numerics)
 
-        iteration_seconds = time_call(iteration, repeats=3)
+        per_iteration = (time_call(capped(15), repeats=3, number=1)
+                         - time_call(capped(5), repeats=3, number=1)) / 10
         result["iterations_per_step"] = float(np.mean(history.iterations))
-        result["fft_equivalents_per_iteration"] = iteration_seconds / fft_seconds
+        result["fft_equivalents_per_iteration"] = per_iteration / fft_seconds
+        result["ffts_per_iteration_counted"] = stepper.scheme.ffts_per_iteration
     print(json.dumps(result))
 
 

@@ -23,10 +23,14 @@ Usage (from the repository root)::
     PYTHONPATH=. python experiments/adhered_disk.py --only 1a
     PYTHONPATH=. python experiments/adhered_disk.py --only width --reuse
 
-``--scheme auto`` (the default) uses the implicit-pcg mechanics scheme for 1a
-and the width study (the quantitative comparison) and ``--scheme-bc`` (default
-semi-implicit) for 1b and 1c. ``--reuse`` loads an existing result file
-instead of running it again when its parameters match.
+``--scheme`` picks the mechanics scheme of every run (default semi-implicit,
+dt = 0.01 s, t_end = 10 s, equilibrium tolerance 1e-3; implicit-pcg uses
+dt = 0.01 s, t_end = 20 s, tolerance 1e-4). The default is semi-implicit
+because one implicit-pcg run at 512² took 23 min on the 2-core machine of
+experiments/README.md, against ~1-2 min semi-implicit. ``--case`` restricts a
+set to the named cases (e.g. ``--only 1a --case 1a-E10-R0.5-w0.5``).
+``--reuse`` loads an existing result file instead of running it again when its
+parameters match.
 """
 
 from __future__ import annotations
@@ -106,9 +110,8 @@ def cases(which: str) -> list[Case]:
 
 
 def scheme_for(which: str, args) -> str:
-    if args.scheme != "auto":
-        return args.scheme
-    return "implicit-pcg" if which in ("1a", "width") else args.scheme_bc
+    """The mechanics scheme of a set (one for all sets, see ``--scheme``)."""
+    return args.scheme
 
 
 # ----------------------------------------------------------------------------- running
@@ -221,29 +224,46 @@ def _setup(ds):
 
 
 def figure_displacement(results, which, scheme, out: Path):
-    """u_r/r_C against r/R_C: simulation solid, analytic dashed, one colour per case."""
+    """u_r/r_C against r/R_C: simulation solid, analytic dashed, one colour per case;
+    left the whole cell, right a zoom on the edge boundary layer."""
     plt = _pyplot()
-    fig, ax = plt.subplots(figsize=(6.2, 4.4), constrained_layout=True)
+    fig, axes = plt.subplots(1, 2, figsize=(11, 4.4), constrained_layout=True,
+                             gridspec_kw={"width_ratios": [1.25, 1]})
+    zoom = (0.7, 1.1)
+    window = []
     for colour, (case, ds) in zip(COLOURS, results):
         p = _setup(ds)["setup"]
         r_c = float(ds["equilibrium_cell_radius"])
         x = ds["radius"].values / p["cell_radius"]
         error = 100 * float(ds["edge_displacement_error"])
-        ax.plot(x, ds["u_r_profile"].values / r_c, "-", color=colour, lw=1.6,
-                label=f"{case.label}  (edge error {error:+.1f} %)")
-        ax.plot(x, ds["u_r_analytic"].values / r_c, "--", color=colour, lw=1.3)
-    ax.plot([], [], "k-", label="simulation")
-    ax.plot([], [], "k--", label="analytic (equilibrium domain)")
-    ax.axhline(0, color="0.4", lw=0.6)
-    ax.set_xlim(0, 1.15)
-    ax.set_xlabel("$r/R_C$")
-    ax.set_ylabel("$u_r/r_C$")
-    ax.set_title(f"Set-up {which}: radial displacement ({scheme}, "
+        inside = (x >= zoom[0]) & (x <= zoom[1])
+        for name in ("u_r_profile", "u_r_analytic"):
+            window.extend(ds[name].values[inside] / r_c)
+        for ax in axes:
+            ax.plot(x, ds["u_r_profile"].values / r_c, "-", color=colour, lw=1.6,
+                    label=f"{case.label}  (edge error {error:+.1f} %)")
+            ax.plot(x, ds["u_r_analytic"].values / r_c, "--", color=colour, lw=1.3)
+            ax.plot(r_c / p["cell_radius"], float(ds["edge_displacement_simulated"]) / r_c,
+                    "o", color=colour, ms=4)
+            ax.plot(r_c / p["cell_radius"], float(ds["edge_displacement_analytic"]) / r_c,
+                    "x", color=colour, ms=6)
+    axes[0].plot([], [], "k-", label="simulation (dot: at ρ = ½)")
+    axes[0].plot([], [], "k--", label="analytic on the equilibrium domain (cross: at $r_C$)")
+    for ax in axes:
+        ax.axhline(0, color="0.4", lw=0.6)
+        ax.set_xlabel("$r/R_C$")
+    axes[0].set_xlim(0, 1.15)
+    axes[0].set_ylabel("$u_r/r_C$")
+    axes[0].legend(fontsize=8, loc="lower left")
+    axes[1].set_xlim(*zoom)
+    low, high = np.nanmin(window), np.nanmax(window)
+    axes[1].set_ylim(low - 0.05 * (high - low), high + 0.05 * (high - low))
+    axes[1].set_title("zoom on the edge", fontsize=10)
+    fig.suptitle(f"Set-up {which}: radial displacement along +x ({scheme}, "
                  f"{_setup(results[0][1])['setup']['grid']}², w = "
-                 f"{_fmt(results[0][0].width)} µm)", fontsize=10)
-    ax.legend(fontsize=8, loc="lower left")
+                 f"{_fmt(results[0][0].width)} µm)", fontsize=11)
     path = out / f"adhered-disk_{which}_displacement.png"
-    fig.savefig(path, dpi=120)
+    fig.savefig(path, dpi=110)
     plt.close(fig)
     return path
 
@@ -287,22 +307,28 @@ def figure_stress_maps(results, which, scheme, out: Path):
         setup = _setup(ds)
         scale = setup["setup"]["active_stress"] * setup["cell"]["thickness"]
         maps.append(ds["stress_trace"].values / scale)
-    limit = max(float(np.nanmax(np.abs(m))) for m in maps)
+    low = min(float(np.nanmin(m)) for m in maps)
+    high = max(float(np.nanmax(m)) for m in maps)
+    if low < -0.02 * high:      # both signs: diverging map centred on zero
+        cmap, vmin, vmax = "RdBu_r", -max(high, -low), max(high, -low)
+    else:                       # (numerically) non-negative: sequential map from 0
+        cmap, vmin, vmax = "viridis", 0.0, high
     half = 1.15 * _setup(results[0][1])["setup"]["cell_radius"]
     mesh = None
     for ax, (case, ds), values in zip(axes, results, maps):
         x, y = ds["x"].values, ds["y"].values
         keep_x, keep_y = np.abs(x) <= half, np.abs(y) <= half
         mesh = ax.pcolormesh(x[keep_x], y[keep_y], values[np.ix_(keep_y, keep_x)],
-                             shading="auto", cmap="RdBu_r", vmin=-limit, vmax=limit,
+                             shading="auto", cmap=cmap, vmin=vmin, vmax=vmax,
                              rasterized=True)
-        ax.contour(x, y, ds["rho"].values, levels=[0.5], colors="k", linewidths=1.0)
-        ax.contour(x, y, ds["psi"].values, levels=[0.5], colors="k", linewidths=0.9,
+        line = "w" if cmap == "viridis" else "k"
+        ax.contour(x, y, ds["rho"].values, levels=[0.5], colors=line, linewidths=1.0)
+        ax.contour(x, y, ds["psi"].values, levels=[0.5], colors=line, linewidths=0.9,
                    linestyles="--")
         ring = _setup(ds)["setup"]["ring_radius_ratio"] * _setup(ds)["setup"]["cell_radius"]
         if ring > 0:
             theta = np.linspace(0, 2 * np.pi, 200)
-            ax.plot(ring * np.cos(theta), ring * np.sin(theta), color="0.35", lw=0.8, ls=":")
+            ax.plot(ring * np.cos(theta), ring * np.sin(theta), color="0.8", lw=1.0, ls=":")
         ax.set_xlim(-half, half)
         ax.set_ylim(-half, half)
         ax.set_aspect("equal")
@@ -363,8 +389,8 @@ def figure_width(results_by_width, fits, scheme, out: Path):
     ax.set_xlim(-0.03, 0.56)
     ax.set_xlabel("interface width w [µm]")
     ax.set_ylabel("relative edge-displacement error [%]\n(u_sim(r_C) − u_an(r_C)) / |u_an(r_C)|")
-    ax.set_title(f"Set-up 1a: interface-width convergence ({scheme}, "
-                 f"fit error = a + b w, squares: a)", fontsize=10)
+    ax.set_title(f"Set-up 1a: interface-width convergence ({scheme})\n"
+                 f"lines: error = a + b w, squares: extrapolation a to w → 0", fontsize=10)
     ax.legend(fontsize=8)
     path = out / "adhered-disk_width-convergence.png"
     fig.savefig(path, dpi=120)
@@ -378,13 +404,11 @@ def main(argv=None):
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0],
                                      formatter_class=argparse.RawDescriptionHelpFormatter)
     parser.add_argument("--grid", type=int, default=512, help="grid points per side (512)")
-    parser.add_argument("--scheme", default="auto",
-                        choices=("auto", "semi-implicit", "implicit-pcg"),
-                        help="mechanics scheme for every set (auto: implicit-pcg for 1a and "
-                             "width, --scheme-bc for 1b and 1c)")
-    parser.add_argument("--scheme-bc", default="semi-implicit",
-                        choices=("semi-implicit", "implicit-pcg"),
-                        help="scheme for 1b and 1c when --scheme auto (semi-implicit)")
+    parser.add_argument("--scheme", default="semi-implicit",
+                        choices=tuple(SCHEME_SETTINGS),
+                        help="mechanics scheme of every run (default semi-implicit)")
+    parser.add_argument("--case", action="append",
+                        help="run only the named case(s) of the selected sets (repeatable)")
     parser.add_argument("--out", type=Path, default=Path("results"), help="output folder")
     parser.add_argument("--only", choices=SETS, action="append",
                         help="run only this set (repeatable); default: all")
@@ -395,6 +419,7 @@ def main(argv=None):
     logging.basicConfig(level=logging.INFO, format="%(asctime)s %(message)s",
                         datefmt="%H:%M:%S", stream=sys.stdout)
     args.out.mkdir(parents=True, exist_ok=True)
+    logger.info("spectralcell %s from %s", sc.__version__, Path(sc.__file__).parent)
     selected = args.only or list(SETS)
     start = time.perf_counter()
     timings = {}
@@ -404,9 +429,13 @@ def main(argv=None):
         set_start = time.perf_counter()
         scheme = scheme_for(which, args)
         results = []
-        for case in cases(which):
+        selected_cases = [c for c in cases(which) if not args.case or c.name in args.case]
+        if not selected_cases:
+            continue
+        for case in selected_cases:
             if case.name in done and _matches(done[case.name], {
-                    **case.parameters, "scheme": scheme, "grid": args.grid}):
+                    **case.parameters, "scheme": scheme, "grid": args.grid,
+                    **SCHEME_SETTINGS[scheme]}):
                 ds = done[case.name]
             else:
                 ds = run_case(case, scheme, args)

@@ -59,8 +59,10 @@ logger = logging.getLogger(__name__)
 class State:
     """The dynamic state: phase fields, displacement, clock.
 
-    ``dt`` is the step the stepper will try next (adaptive stepping), part of
-    the state so that a restarted run continues identically.
+    ``dt`` is the step the stepper will try next (adaptive stepping) and
+    ``velocity`` the material velocity of the last step (the initial guess of
+    an inner solve); both are part of the state so that a restarted run
+    continues identically.
     """
 
     rho: np.ndarray
@@ -69,6 +71,8 @@ class State:
     time: float = 0.0
     step: int = 0
     dt: float = 0.0
+    #: material velocity ∂t u of the last step (µm/s), the inner solve's guess
+    velocity: np.ndarray | None = None
 
     def replace(self, **changes) -> "State":
         return dataclasses.replace(self, **changes)
@@ -97,6 +101,11 @@ class NonFiniteError(FloatingPointError):
 # -- mechanics schemes (a registry) --------------------------------------------
 
 
+def _dot(a, b) -> float:
+    """Euclidean inner product of two real arrays of any shape."""
+    return float(np.dot(a.ravel(), b.ravel()))
+
+
 class MechanicsScheme:
     """Solves (ξ/Δt + A') δ = r₀ for the displacement increment δ."""
 
@@ -105,8 +114,14 @@ class MechanicsScheme:
     ffts_per_solve = 0
     ffts_per_iteration = 0
 
-    def solve(self, model: Model, mechanics, residual, mass, numerics: Numerics):
-        """Return ``(increment, iterations)``."""
+    def solve(self, model: Model, mechanics, residual, mass, numerics: Numerics, floor=0.0,
+              guess=None):
+        """Return ``(increment, iterations)``.
+
+        ``floor`` is an absolute residual norm below which an inner solve may
+        stop; ``guess`` an initial increment for it (schemes without an inner
+        solve ignore both).
+        """
         raise NotImplementedError
 
 
@@ -116,7 +131,7 @@ class ConstantReference(MechanicsScheme):
     name = "semi-implicit"
     ffts_per_solve = 4
 
-    def solve(self, model, mechanics, residual, mass, numerics, floor=0.0):
+    def solve(self, model, mechanics, residual, mass, numerics, floor=0.0, guess=None):
         reference = model.reference_moduli(mechanics)
         increment_hat = model.reference_inverse(model.fft.forward(residual), mass, *reference,
                                                 overwrite=True)
@@ -137,9 +152,10 @@ class PreconditionedCG(MechanicsScheme):
 
     name = "implicit-pcg"
     ffts_per_solve = 0
-    ffts_per_iteration = 12
+    # preconditioner 6 (r̂, Ĵr, z), operator 8 (strain 3, stress 3, divergence 2)
+    ffts_per_iteration = 14
 
-    def solve(self, model, mechanics, residual, mass, numerics, floor=0.0):
+    def solve(self, model, mechanics, residual, mass, numerics, floor=0.0, guess=None):
         fft = model.fft
         reference = model.reference_moduli(mechanics)
         jacobi = self.jacobi(model, mechanics, mass) if self.additive else None
@@ -152,35 +168,41 @@ class PreconditionedCG(MechanicsScheme):
             zj = jacobi * r
             return z + zj, z_hat + fft.forward(zj)
 
-        r = residual.copy()
-        norm0 = math.sqrt(float(np.vdot(r, r)))
-        increment = np.zeros_like(r)
-        if norm0 == 0.0:
-            return increment, 0
-        z, z_hat = precondition(r)
-        p, p_hat = z, z_hat
-        rz = float(np.vdot(r, z))
+        norm0 = math.sqrt(_dot(residual, residual))
+        if norm0 == 0.0 or norm0 <= floor:
+            return np.zeros_like(residual), 0
         target = max(numerics.cg_tolerance * norm0, floor)
         iterations = 0
-        if norm0 <= floor:
-            return increment, 0
+        if guess is not None:
+            # start from the extrapolated increment of the previous step
+            increment = guess.copy()
+            r = residual - model.apply_operator(guess, fft.forward(guess), mechanics, mass)
+            iterations = 1
+            if math.sqrt(_dot(r, r)) <= target:
+                return increment, iterations
+        else:
+            increment = np.zeros_like(residual)
+            r = residual.copy()
+        z, z_hat = precondition(r)
+        p, p_hat = z, z_hat
+        rz = _dot(r, z)
         while iterations < numerics.cg_max_iterations:
             ap = model.apply_operator(p, p_hat, mechanics, mass)
-            alpha = rz / float(np.vdot(p, ap))
+            alpha = rz / _dot(p, ap)
             increment += alpha * p
             r -= alpha * ap
             iterations += 1
-            if math.sqrt(float(np.vdot(r, r))) <= target:
+            if math.sqrt(_dot(r, r)) <= target:
                 break
             z, z_hat = precondition(r)
-            rz_new = float(np.vdot(r, z))
+            rz_new = _dot(r, z)
             beta = rz_new / rz
             rz = rz_new
             p = z + beta * p
             p_hat = z_hat + beta * p_hat
         else:
             logger.warning("CG stopped at cg_max_iterations = %d with relative residual %.3g",
-                           numerics.cg_max_iterations, math.sqrt(float(np.vdot(r, r))) / norm0)
+                           numerics.cg_max_iterations, math.sqrt(_dot(r, r)) / norm0)
         return increment, iterations
 
     additive = True
@@ -272,8 +294,9 @@ class Stepper:
         # an inner solve need not go below a tenth of the equilibrium tolerance
         floor = 0.1 * numerics.equilibrium_tolerance * math.sqrt(drive_sq) if drive_sq else 0.0
         while True:
+            guess = None if state.velocity is None else state.velocity * dt
             increment, its = self.scheme.solve(model, mechanics, r0, cell.friction / dt, numerics,
-                                               floor)
+                                               floor, guess)
             iterations += its
             change = kernels.advective_change(increment, fields.grad_rho, fields.grad_psi)
             if not math.isfinite(change):
@@ -306,7 +329,7 @@ class Stepper:
         else:
             dt_next = numerics.dt
         new_state = State(rho_new, psi_new, displacement, state.time + dt, state.step + 1,
-                          dt_next)
+                          dt_next, velocity)
         ffts = self.ffts_per_step + iterations * self.scheme.ffts_per_iteration \
             + rejected * self.scheme.ffts_per_solve
         return new_state, StepInfo(dt, residual, change, rejected, iterations, ffts)
