@@ -13,7 +13,7 @@ from spectralcell import cli
 from spectralcell.io import write_netcdf
 
 SMALL = dict(grid=96, domain_size=24.0, cell_radius=6.0, interface_width=0.6, t_end=0.3,
-             dt=0.01)
+             dt=0.01, scheme="semi-implicit")
 
 
 @pytest.fixture(scope="module")

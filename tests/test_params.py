@@ -1,0 +1,71 @@
+"""Parameter dataclasses: validation, messages, round trips (hypothesis)."""
+
+import dataclasses
+import json
+import math
+
+import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
+
+from spectralcell.params import Cell, Material, Numerics
+
+ANY = st.one_of(st.none(), st.booleans(), st.text(max_size=3),
+                st.floats(allow_nan=True, allow_infinity=True), st.integers(-10, 10))
+
+
+@settings(max_examples=200, deadline=None, database=None)
+@given(youngs_modulus=ANY, poisson_ratio=ANY)
+def test_material_builds_or_names_the_parameter(youngs_modulus, poisson_ratio):
+    try:
+        material = Material(youngs_modulus, poisson_ratio)
+    except (ValueError, TypeError) as error:
+        assert "youngs_modulus" in str(error) or "poisson_ratio" in str(error)
+        return
+    assert math.isfinite(material.youngs_modulus) and material.youngs_modulus > 0
+    assert -1 < material.poisson_ratio <= 0.5
+
+
+@settings(max_examples=200, deadline=None, database=None)
+@given(name=st.sampled_from([f.name for f in dataclasses.fields(Cell)
+                             if f.name not in ("cytoplasm", "nucleus")]), value=ANY)
+def test_cell_builds_or_names_the_parameter(name, value):
+    try:
+        cell = Cell(**{name: value})
+    except (ValueError, TypeError) as error:
+        assert name in str(error)
+        return
+    assert math.isfinite(getattr(cell, name))
+    assert Cell.from_attrs(json.loads(json.dumps(cell.to_attrs()))) == cell
+
+
+@settings(max_examples=200, deadline=None, database=None)
+@given(name=st.sampled_from([f.name for f in dataclasses.fields(Numerics)]), value=ANY)
+def test_numerics_builds_or_names_the_parameter(name, value):
+    try:
+        numerics = Numerics(**{name: value})
+    except (ValueError, TypeError) as error:
+        assert name in str(error)
+        return
+    assert Numerics.from_attrs(numerics.to_attrs()) == numerics
+
+
+def test_messages_give_value_unit_and_range():
+    with pytest.raises(ValueError) as info:
+        Cell(friction=-1.0)
+    assert str(info.value) == ("friction = -1.0 nN·s/µm³ is outside the allowed range "
+                               "friction > 0.0 nN·s/µm³")
+    with pytest.raises(ValueError, match="must be finite"):
+        Material(float("inf"))
+    with pytest.raises(TypeError, match="cytoplasm"):
+        Cell(cytoplasm=1.0)
+    with pytest.raises(ValueError, match="scheme"):
+        Numerics(scheme="euler")
+    with pytest.raises(ValueError, match="unknown Cell parameter"):
+        Cell.from_attrs({"bogus": 1})
+
+
+def test_well_depth_sets_the_interface_width():
+    """c = 2D/w² makes ½[1 + tanh(s/w)] the flat equilibrium profile."""
+    cell = Cell(diffusion=1.25, interface_width=0.5)
+    assert cell.well_depth == pytest.approx(10.0)
