@@ -230,7 +230,7 @@ class Numerics(_Parameters):
                                      doc="largest advective phase-field change per step")
     equilibrium_tolerance: float = _param(1e-3, "1", 0.0, 1.0, low_open=True,
                                           doc="relative force residual that ends a run")
-    cg_tolerance: float = _param(1e-2, "1", 0.0, 1.0, low_open=True,
+    cg_tolerance: float = _param(3e-2, "1", 0.0, 1.0, low_open=True,
                                  doc="relative residual of the inner CG solve")
     cg_max_iterations: int = field(default=1000, metadata={
         "unit": "1", "low": 1, "high": None, "low_open": False, "high_open": False,
