@@ -169,9 +169,11 @@ def advective_change(increment, grad_rho, grad_psi):
             dy = increment[1, j, i]
             a = abs(dx * grad_rho[0, j, i] + dy * grad_rho[1, j, i])
             b = abs(dx * grad_psi[0, j, i] + dy * grad_psi[1, j, i])
-            if not (a <= largest):
+            if a != a or b != b:
+                return np.nan
+            if a > largest:
                 largest = a
-            if not (b <= largest):
+            if b > largest:
                 largest = b
     return largest
 

@@ -311,8 +311,3 @@ class Model:
                                   overwrite_input=True)
         stress = self.stress(strain, mechanics)
         return stress[0] + stress[1]
-
-    def cell_numerics_attrs(self) -> dict:
-        return {"geometry": self.geometry.name, "grid": self.grid.to_dict(),
-                "cell": self.cell.to_attrs(),
-                "forces": {term.name: term.to_attrs() for term in self.forces}}

@@ -1,0 +1,111 @@
+"""The fused numba kernels against the plain numpy definitions of the model."""
+
+import numpy as np
+import pytest
+
+from spectralcell import kernels, operators, shapes
+from spectralcell.forces import ElasticFoundation
+from spectralcell.geometry import PlaneStress
+from spectralcell.grid import Grid
+from spectralcell.model import (Model, double_well_derivative, interpolation,
+                                interpolation_derivative)
+from spectralcell.params import Cell, Numerics
+
+
+@pytest.fixture(scope="module")
+def setting():
+    grid = Grid((48, 64), (24.0, 32.0))
+    cell = Cell(nucleus_contraction=0.3)
+    model = Model(grid, cell, PlaneStress(), [ElasticFoundation(0.8)], Numerics())
+    rng = np.random.default_rng(3)
+    rho = shapes.disk(grid, 7.0, 0.8) + 0.01 * rng.standard_normal(grid.shape)
+    psi = shapes.disk(grid, 3.0, 0.8)
+    u = 0.3 * rng.standard_normal((2,) + grid.shape)
+    return model, model.fields(rho, psi), u, rng
+
+
+def test_phase_field_derivatives(setting):
+    model, fields, _, _ = setting
+    grid = model.grid
+    np.testing.assert_allclose(fields.grad_rho, np.real(np.fft.irfft2(
+        operators.gradient(np.fft.rfft2(fields.rho), grid), s=grid.shape)), atol=1e-12)
+    np.testing.assert_allclose(fields.hessian_psi, np.fft.irfft2(
+        operators.hessian(np.fft.rfft2(fields.psi), grid), s=grid.shape), atol=1e-10)
+
+
+def test_mechanics_coefficients(setting):
+    model, fields, _, _ = setting
+    mechanics = model.mechanics(fields)
+    h_rho, h_psi = interpolation(fields.rho), interpolation(fields.psi)
+    (lam_c, mu_c), (lam_n, mu_n) = model.lame_cytoplasm, model.lame_nucleus
+    np.testing.assert_allclose(mechanics.shear_modulus, (h_rho - h_psi) * mu_c + h_psi * mu_n)
+    np.testing.assert_allclose(mechanics.lame_lambda, (h_rho - h_psi) * lam_c + h_psi * lam_n)
+    np.testing.assert_allclose(mechanics.active_stress,
+                               (h_rho - 0.3 * h_psi) * model.active_stress_scale)
+    np.testing.assert_allclose(mechanics.stiffness, 0.8 * h_rho + 0.014 * (1 - h_rho))
+
+
+def test_stress_and_residual(setting):
+    model, fields, u, _ = setting
+    grid = model.grid
+    mechanics = model.mechanics(fields)
+    u_hat = np.fft.rfft2(u)
+    strain = np.fft.irfft2(operators.symmetric_gradient(u_hat, grid), s=grid.shape)
+    stress = model.stress(strain, mechanics)
+    divergence = np.fft.irfft2(operators.tensor_divergence(np.fft.rfft2(stress), grid),
+                               s=grid.shape)
+    expected = divergence - mechanics.stiffness * u
+    residual, residual_sq, drive_sq = model.force_residual(u, u_hat, fields, mechanics)
+    np.testing.assert_allclose(residual, expected, atol=1e-10 * np.abs(expected).max())
+    drive = model.driving_force(fields, mechanics)
+    assert residual_sq == pytest.approx(np.sum((fields.rho * expected) ** 2), rel=1e-10)
+    assert drive_sq == pytest.approx(np.sum((fields.rho * drive) ** 2), rel=1e-10)
+
+
+def test_phase_explicit_and_update(setting):
+    model, fields, u, _ = setting
+    cell = model.cell
+    velocity = u / 0.01
+    out = np.empty(model.grid.shape)
+    kernels.phase_explicit(fields.rho, fields.grad_rho, fields.hessian_rho, velocity,
+                           cell.diffusion, cell.well_depth, 20.0, model._gradient_floor, out)
+    expected = model.phase_field_explicit(fields.rho, fields.grad_rho, fields.hessian_rho,
+                                          velocity) + 20.0 * fields.rho
+    np.testing.assert_allclose(out, expected, atol=1e-10 * np.abs(expected).max())
+    explicit_hat = np.fft.rfft2(np.stack([out, out]))
+    phi_hat = fields.hats.copy()
+    symbol = 1 / 0.01 + 20.0 + cell.diffusion * model.grid.k_squared
+    expected_hat = (phi_hat / 0.01 + explicit_hat) / symbol
+    kernels.phase_update(phi_hat, explicit_hat, 1 / 0.01, 20.0, cell.diffusion, model._kx,
+                         model._ky)
+    np.testing.assert_allclose(explicit_hat, expected_hat, rtol=1e-12)
+
+
+def test_helpers_and_checks(setting):
+    model, fields, u, _ = setting
+    largest = kernels.advective_change(u, fields.grad_rho, fields.grad_psi)
+    expected = max(np.abs(u[0] * fields.grad_rho[0] + u[1] * fields.grad_rho[1]).max(),
+                   np.abs(u[0] * fields.grad_psi[0] + u[1] * fields.grad_psi[1]).max())
+    assert largest == pytest.approx(expected)
+    bad = u.copy()
+    bad[1, 3, 4] = np.nan
+    assert np.isnan(kernels.advective_change(bad, fields.grad_rho, fields.grad_psi))
+    out = np.empty_like(u)
+    finite, big = kernels.add_and_check(u, u, out)
+    assert finite and big == pytest.approx(2 * np.abs(u).max())
+    np.testing.assert_array_equal(out, 2 * u)
+    finite, _ = kernels.add_and_check(u, bad, out)
+    assert not finite
+    assert kernels.all_finite(u) and not kernels.all_finite(bad)
+    assert interpolation_derivative(0.5) == pytest.approx(1.5)
+    assert double_well_derivative(0.5) == 0.0
+
+
+def test_shapes():
+    grid = Grid.square(64, 32.0)
+    ring = shapes.annulus(grid, 4.0, 8.0, 0.3)
+    r = shapes.radial_distance(grid)
+    assert ring[(r > 5) & (r < 7)].min() > 0.99 and ring[r < 3].max() < 0.01
+    blobs = shapes.spots(grid, [(-8.0, 0.0), (8.0, 0.0)], 2.0, 0.3)
+    assert blobs[32, 15] > 0.99 or blobs[31, 15] > 0.99
+    assert shapes.edge_width(0.5, 0.25, 1.25) == pytest.approx(0.5 * np.sqrt(0.2))
