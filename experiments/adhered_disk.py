@@ -123,8 +123,8 @@ def _matches(ds: xr.Dataset, parameters: dict) -> bool:
     return finished and all(stored.get(k) == v for k, v in parameters.items())
 
 
-def run_case(case: Case, scheme: str, args) -> xr.Dataset:
-    """Run (or, with --reuse, load) one case and save it."""
+def run_case(case: Case, scheme: str, args) -> tuple[xr.Dataset, bool]:
+    """Run (or, with --reuse, load) one case and save it; returns (dataset, ran)."""
     parameters = {**case.parameters, "grid": args.grid, "scheme": scheme,
                   **SCHEME_SETTINGS[scheme]}
     path = args.out / f"adhered-disk_{case.name}.nc"
@@ -132,7 +132,7 @@ def run_case(case: Case, scheme: str, args) -> xr.Dataset:
         with xr.open_dataset(path) as stored:
             if _matches(stored, parameters):
                 logger.info("%s: reusing %s", case.name, path)
-                return stored.load()
+                return stored.load(), False
         logger.info("%s: %s has other parameters, running again", case.name, path)
     run = sc.setups.adhered_disk(**parameters)
     logger.info("%s: running %r", case.name, run)
@@ -146,7 +146,7 @@ def run_case(case: Case, scheme: str, args) -> xr.Dataset:
                 float(ds["equilibrium_cell_radius"]), float(ds["edge_displacement_simulated"]),
                 float(ds["edge_displacement_analytic"]),
                 100 * float(ds["edge_displacement_error"]))
-    return ds
+    return ds, True
 
 
 # ----------------------------------------------------------------------------- summary
@@ -159,7 +159,12 @@ SUMMARY_COLUMNS = ["case", "set", "scheme", "grid", "w_um", "stiffness_ratio",
 
 def summary_row(case: Case, which: str, ds: xr.Dataset) -> dict:
     p = json.loads(ds.attrs["parameters"])["setup"]
-    residual = ds["equilibrium_residual"].values if "equilibrium_residual" in ds else [np.nan]
+    if "final_residual" in ds:
+        residual = float(ds["final_residual"])
+    elif "equilibrium_residual" in ds:
+        residual = float(ds["equilibrium_residual"][-1])
+    else:
+        residual = np.nan
     return {
         "case": case.name, "set": which, "scheme": p["scheme"], "grid": p["grid"],
         "w_um": p["interface_width"], "stiffness_ratio": p["stiffness_ratio"],
@@ -171,7 +176,7 @@ def summary_row(case: Case, which: str, ds: xr.Dataset) -> dict:
         "u_analytic_rC_um": float(ds["edge_displacement_analytic"]),
         "relative_error": float(ds["edge_displacement_error"]),
         "steps": int(ds["steps"]), "t_final_s": float(ds["time"][-1]),
-        "final_residual": float(residual[-1]),
+        "final_residual": residual,
         "wall_time_s": float(ds["wall_time"]), "converged": int(ds["converged"]),
     }
 
@@ -183,10 +188,11 @@ def write_summary(rows: list[dict], fits: dict, out: Path):
     if path.exists():
         with open(path, newline="") as handle:
             for row in csv.DictReader(handle):
-                existing[row["case"]] = row
+                existing[row["set"], row["case"]] = row
     for row in rows:
-        existing[row["case"]] = row
-    ordered = sorted(existing.values(), key=lambda r: (r["set"], r["case"]))
+        existing[row["set"], row["case"]] = row
+    order = {name: i for i, name in enumerate(SETS)}
+    ordered = sorted(existing.values(), key=lambda r: (order.get(r["set"], 99), r["case"]))
     with open(path, "w", newline="") as handle:
         writer = csv.DictWriter(handle, SUMMARY_COLUMNS)
         writer.writeheader()
@@ -328,7 +334,7 @@ def figure_stress_maps(results, which, scheme, out: Path):
         ring = _setup(ds)["setup"]["ring_radius_ratio"] * _setup(ds)["setup"]["cell_radius"]
         if ring > 0:
             theta = np.linspace(0, 2 * np.pi, 200)
-            ax.plot(ring * np.cos(theta), ring * np.sin(theta), color="0.8", lw=1.0, ls=":")
+            ax.plot(ring * np.cos(theta), ring * np.sin(theta), color="tab:red", lw=1.2, ls=":")
         ax.set_xlim(-half, half)
         ax.set_ylim(-half, half)
         ax.set_aspect("equal")
@@ -381,10 +387,13 @@ def figure_width(results_by_width, fits, scheme, out: Path):
         ax.plot(grid_w, 100 * (fit["a_extrapolated"] + fit["b_per_um"] * grid_w), "-",
                 color=colour, lw=1.1)
         ax.plot(0, 100 * fit["a_extrapolated"], "s", color=colour, mfc="none", ms=7)
+    from matplotlib.patches import Rectangle
+
     for w, target in TARGETS.items():
-        ax.plot([w - 0.02, w + 0.02], [100 * target] * 2, "k-", lw=2.2)
-        ax.plot([w - 0.02, w + 0.02], [-100 * target] * 2, "k-", lw=2.2)
-    ax.plot([], [], "k-", lw=2.2, label="targets ±8 %, ±4 %, ±1 % (w→0)")
+        ax.add_patch(Rectangle((w - 0.018, -100 * target), 0.036, 200 * target,
+                               facecolor="0.85", edgecolor="0.45", lw=0.8, zorder=0))
+    ax.add_patch(Rectangle((0, 0), 0, 0, facecolor="0.85", edgecolor="0.45", lw=0.8,
+                           label="targets: |error| ≤ 8 %, 4 %, 1 % (w → 0)"))
     ax.axhline(0, color="0.4", lw=0.6)
     ax.set_xlim(-0.03, 0.56)
     ax.set_xlabel("interface width w [µm]")
@@ -407,6 +416,10 @@ def main(argv=None):
     parser.add_argument("--scheme", default="semi-implicit",
                         choices=tuple(SCHEME_SETTINGS),
                         help="mechanics scheme of every run (default semi-implicit)")
+    parser.add_argument("--t-end", type=float,
+                        help="override the largest simulated time t_end, s (a convergence check)")
+    parser.add_argument("--equilibrium-tolerance", type=float,
+                        help="override the equilibrium tolerance (a convergence check)")
     parser.add_argument("--case", action="append",
                         help="run only the named case(s) of the selected sets (repeatable)")
     parser.add_argument("--out", type=Path, default=Path("results"), help="output folder")
@@ -416,6 +429,11 @@ def main(argv=None):
                         help="load existing result files with matching parameters")
     parser.add_argument("--progress", action="store_true", help="show progress bars")
     args = parser.parse_args(argv)
+    for scheme in SCHEME_SETTINGS:
+        if args.t_end is not None:
+            SCHEME_SETTINGS[scheme]["t_end"] = args.t_end
+        if args.equilibrium_tolerance is not None:
+            SCHEME_SETTINGS[scheme]["equilibrium_tolerance"] = args.equilibrium_tolerance
     logging.basicConfig(level=logging.INFO, format="%(asctime)s %(message)s",
                         datefmt="%H:%M:%S", stream=sys.stdout)
     args.out.mkdir(parents=True, exist_ok=True)
@@ -429,6 +447,7 @@ def main(argv=None):
         set_start = time.perf_counter()
         scheme = scheme_for(which, args)
         results = []
+        executed = 0
         selected_cases = [c for c in cases(which) if not args.case or c.name in args.case]
         if not selected_cases:
             continue
@@ -438,7 +457,8 @@ def main(argv=None):
                     **SCHEME_SETTINGS[scheme]}):
                 ds = done[case.name]
             else:
-                ds = run_case(case, scheme, args)
+                ds, ran = run_case(case, scheme, args)
+                executed += ran
                 done[case.name] = ds
             results.append((case, ds))
             rows.append(summary_row(case, which, ds))
@@ -457,15 +477,18 @@ def main(argv=None):
         else:
             for maker in (figure_displacement, figure_phase_fields, figure_stress_maps):
                 logger.info("figure %s", maker(results, which, scheme, args.out))
-        timings[which] = time.perf_counter() - set_start
-        logger.info("set %s done in %.1f s", which, timings[which])
+        elapsed = time.perf_counter() - set_start
+        if executed:        # keep the timing of the last invocation that ran the set
+            timings[which] = elapsed
+        logger.info("set %s done in %.1f s (%d run(s) executed)", which, elapsed, executed)
     write_summary(rows, fits, args.out)
     total = time.perf_counter() - start
     timing_path = args.out / "adhered_disk_timing.json"
     previous = json.loads(timing_path.read_text()) if timing_path.exists() else {}
     previous.update({k: round(v, 1) for k, v in timings.items()})
-    previous["last_invocation_total_s"] = round(total, 1)
-    previous["last_invocation_sets"] = selected
+    if timings:
+        previous["last_invocation_total_s"] = round(total, 1)
+        previous["last_invocation_sets"] = selected
     timing_path.write_text(json.dumps(previous, indent=1))
     logger.info("all done in %.1f s (%.1f min)", total, total / 60)
     return 0

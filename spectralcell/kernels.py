@@ -241,3 +241,56 @@ def all_finite(a):
         if not np.isfinite(flat[i]):
             return False
     return True
+
+
+# -- conjugate gradients -----------------------------------------------------------
+
+
+@_jit
+def operator_finish(p, divergence, stiffness, mass, out):
+    """out = (m + K) p − ∇·(C:ε(p)); returns p·out."""
+    m, ny, nx = p.shape
+    dot = 0.0
+    for f in range(m):
+        for j in range(ny):
+            for i in range(nx):
+                value = (mass + stiffness[j, i]) * p[f, j, i] - divergence[f, j, i]
+                out[f, j, i] = value
+                dot += p[f, j, i] * value
+    return dot
+
+
+@_jit
+def cg_update(increment, residual, p, ap, alpha):
+    """δ += α p, r −= α A p (in place); returns r·r."""
+    flat_x, flat_r = increment.ravel(), residual.ravel()
+    flat_p, flat_ap = p.ravel(), ap.ravel()
+    norm = 0.0
+    for i in range(flat_r.size):
+        flat_x[i] += alpha * flat_p[i]
+        value = flat_r[i] - alpha * flat_ap[i]
+        flat_r[i] = value
+        norm += value * value
+    return norm
+
+
+@_jit
+def jacobi_add(jacobi, residual, z, jacobi_residual):
+    """jr = J r, z += jr (in place); returns r·z."""
+    flat_j, flat_r = jacobi.ravel(), residual.ravel()
+    flat_z, flat_jr = z.ravel(), jacobi_residual.ravel()
+    dot = 0.0
+    for i in range(flat_r.size):
+        value = flat_j[i] * flat_r[i]
+        flat_jr[i] = value
+        flat_z[i] += value
+        dot += flat_r[i] * flat_z[i]
+    return dot
+
+
+@_jit
+def add_scaled(target, source, beta):
+    """target ← source + β target (in place), real or complex."""
+    flat_t, flat_s = target.ravel(), source.ravel()
+    for i in range(flat_t.size):
+        flat_t[i] = flat_s[i] + beta * flat_t[i]

@@ -159,47 +159,53 @@ class PreconditionedCG(MechanicsScheme):
         fft = model.fft
         reference = model.reference_moduli(mechanics)
         jacobi = self.jacobi(model, mechanics, mass) if self.additive else None
+        scratch = fft.empty_real((2,)) if self.additive else None
 
         def precondition(r):
+            """z = P⁻¹ r with its transform; returns (z, ẑ, r·z)."""
             z_hat = model.reference_inverse(fft.forward(r), mass, *reference, overwrite=True)
             z = fft.inverse(z_hat)
             if jacobi is None:
-                return z, z_hat
-            zj = jacobi * r
-            return z + zj, z_hat + fft.forward(zj)
+                return z, z_hat, _dot(r, z)
+            rz = kernels.jacobi_add(jacobi, r, z, scratch)
+            z_hat += fft.forward(scratch)
+            return z, z_hat, rz
+
+        def operator(p, p_hat, out):
+            """out = A p; returns p·A p."""
+            divergence, _ = model.stress_divergence(p_hat, mechanics, active=False)
+            return kernels.operator_finish(p, divergence, mechanics.stiffness, mass, out)
 
         norm0 = math.sqrt(_dot(residual, residual))
         if norm0 == 0.0 or norm0 <= floor:
             return np.zeros_like(residual), 0
         target = max(numerics.cg_tolerance * norm0, floor)
         iterations = 0
+        ap = fft.empty_real((2,))
         if guess is not None:
             # start from the extrapolated increment of the previous step
             increment = guess.copy()
-            r = residual - model.apply_operator(guess, fft.forward(guess), mechanics, mass)
+            operator(guess, fft.forward(guess), ap)
+            r = residual - ap
             iterations = 1
             if math.sqrt(_dot(r, r)) <= target:
                 return increment, iterations
         else:
             increment = np.zeros_like(residual)
             r = residual.copy()
-        z, z_hat = precondition(r)
+        z, z_hat, rz = precondition(r)
         p, p_hat = z, z_hat
-        rz = _dot(r, z)
         while iterations < numerics.cg_max_iterations:
-            ap = model.apply_operator(p, p_hat, mechanics, mass)
-            alpha = rz / _dot(p, ap)
-            increment += alpha * p
-            r -= alpha * ap
+            alpha = rz / operator(p, p_hat, ap)
+            norm = math.sqrt(kernels.cg_update(increment, r, p, ap, alpha))
             iterations += 1
-            if math.sqrt(_dot(r, r)) <= target:
+            if norm <= target:
                 break
-            z, z_hat = precondition(r)
-            rz_new = _dot(r, z)
+            z, z_hat, rz_new = precondition(r)
             beta = rz_new / rz
             rz = rz_new
-            p = z + beta * p
-            p_hat = z_hat + beta * p_hat
+            kernels.add_scaled(p, z, beta)
+            kernels.add_scaled(p_hat, z_hat, beta)
         else:
             logger.warning("CG stopped at cg_max_iterations = %d with relative residual %.3g",
                            numerics.cg_max_iterations, math.sqrt(_dot(r, r)) / norm0)
@@ -242,9 +248,7 @@ class Stepper:
     def __init__(self, model: Model, numerics: Numerics):
         self.model, self.numerics = model, numerics
         self.scheme = SCHEMES[numerics.scheme]()
-        grid = model.grid
-        cell = model.cell
-        self.stabilisation = 2.0 * cell.well_depth
+        self.stabilisation = 2.0 * model.cell.well_depth
         # phase-field derivatives 12, û 2, force residual 8, solve, phase update 4
         self.ffts_per_step = 12 + 2 + 8 + self.scheme.ffts_per_solve + 4
 
@@ -279,7 +283,7 @@ class Stepper:
         ``dt_limit`` caps the step (to land on an output time).
         """
         model, numerics = self.model, self.numerics
-        cell, fft, grid = model.cell, model.fft, model.grid
+        cell, fft = model.cell, model.fft
         dt = min(state.dt or numerics.dt, numerics.dt)
         if dt_limit is not None:
             dt = min(dt, dt_limit)
@@ -302,8 +306,8 @@ class Stepper:
             if not math.isfinite(change):
                 raise NonFiniteError(
                     f"the displacement became non-finite at step {state.step + 1}, "
-                    f"t = {state.time + dt:.6g} s (dt = {dt:.3g} s); try a smaller dt "
-                    "or scheme='implicit-pcg'")
+                    f"t = {state.time + dt:.6g} s (dt = {dt:.3g} s); the forces are not "
+                    "finite: check the parameters, reduce dt or max_phase_change")
             if not numerics.adaptive or change <= 1.5 * limit or dt <= 1e-9:
                 break
             dt *= max(0.1, 0.9 * limit / change)
@@ -340,8 +344,8 @@ class Stepper:
             if not finite:
                 raise NonFiniteError(
                     f"{name} became non-finite at step {state.step + 1}, "
-                    f"t = {state.time + dt:.6g} s (dt = {dt:.3g} s); reduce dt, "
-                    "max_phase_change, or use scheme='implicit-pcg'")
+                    f"t = {state.time + dt:.6g} s (dt = {dt:.3g} s); reduce dt or "
+                    "max_phase_change (with scheme='semi-implicit', try 'implicit-pcg')")
         size = max(self.model.grid.lengths)
         if largest_displacement > size:
             raise NonFiniteError(
