@@ -157,7 +157,7 @@ class PreconditionedCG(MechanicsScheme):
 
     def solve(self, model, mechanics, residual, mass, numerics, floor=0.0, guess=None):
         fft = model.fft
-        reference = model.reference_moduli(mechanics)
+        reference = model.reference_moduli(mechanics, self.reference_factor)
         jacobi = self.jacobi(model, mechanics, mass) if self.additive else None
         scratch = fft.empty_real((2,)) if self.additive else None
 
@@ -212,6 +212,9 @@ class PreconditionedCG(MechanicsScheme):
         return increment, iterations
 
     additive = True
+    #: fraction of the stiffest moduli taken as the Fourier reference (CG is
+    #: stable with any; a softer reference suits the soft cytoplasm better)
+    reference_factor = 0.05
 
     @staticmethod
     def jacobi(model, mechanics, mass):
