@@ -31,7 +31,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from . import kernels, operators
+from . import kernels
 from .fft import FFTEngine
 from .forces import ForceTerm, Suppression
 from .geometry import Geometry
@@ -170,7 +170,7 @@ class Model:
     # -- phase fields ------------------------------------------------------
     def fields(self, rho, psi) -> Fields:
         """Transforms and derivatives of the phase fields (2 + 10 FFTs)."""
-        grid, fft = self.grid, self.fft
+        fft = self.fft
         stack = fft.empty_real((2,))
         stack[0], stack[1] = rho, psi
         hats = fft.forward(stack)
