@@ -354,6 +354,45 @@ def figure_stress_maps(results, which, scheme, out: Path):
     return path
 
 
+def figure_history(results, which, scheme, out: Path):
+    """Equilibrium residual and edge-displacement error against time, per run."""
+    plt = _pyplot()
+    fig, axes = plt.subplots(1, 3, figsize=(14, 4.0), constrained_layout=True)
+    styles = {0.5: "-", 0.25: "--"}
+    settled = []
+    for index, (case, ds) in enumerate(results):
+        colour = COLOURS[[k for k in CASES_1A].index(
+            (case.parameters["stiffness_ratio"], case.parameters["nucleus_radius_ratio"]))
+            if which == "width" else index]
+        t = ds["time"].values
+        analytic = float(ds["edge_displacement_analytic"])
+        label = f"{case.label}, w = {_fmt(case.width)} µm"
+        style = styles.get(case.width, ":")
+        axes[0].loglog(t, ds["equilibrium_residual"].values, style, color=colour, label=label)
+        axes[1].semilogx(t, 100 * (ds["edge_displacement"].values - analytic) / abs(analytic),
+                         style, color=colour)
+        axes[2].semilogx(t, ds["edge_radius"].values, style, color=colour)
+        settled.extend(ds["edge_radius"].values[t > 0.1])
+    axes[0].axhline(SCHEME_SETTINGS[scheme]["equilibrium_tolerance"], color="0.4", lw=0.8,
+                    ls=":")
+    axes[0].set_ylabel("equilibrium residual")
+    axes[1].set_ylabel("edge error vs final analytic [%]")
+    axes[1].set_ylim(-2, 15)
+    axes[2].set_ylabel("radius of ρ = ½ along +x [µm]")
+    axes[2].set_ylim(min(settled) - 0.05, max(settled) + 0.05)
+    for ax in axes:
+        ax.set_xlabel("time [s]")
+        ax.set_xlim(left=1e-2)
+    axes[0].legend(fontsize=7)
+    name = "1a width study" if which == "width" else which
+    fig.suptitle(f"Set-up {name}: approach to equilibrium ({scheme}; the error uses the "
+                 f"analytic value of the final domain)", fontsize=10)
+    path = out / f"adhered-disk_{which}_history.png"
+    fig.savefig(path, dpi=100)
+    plt.close(fig)
+    return path
+
+
 def width_fits(results_by_width: dict) -> dict:
     """error(w) = a + b w through the points of each 1a case (least squares)."""
     fits = {}
@@ -472,8 +511,8 @@ def main(argv=None):
                             ", ".join(f"{100 * e:+.2f} %" for e in fit["errors"]),
                             fit["widths_um"], 100 * fit["a_extrapolated"],
                             100 * fit["b_per_um"], fit["pass"])
-            path = figure_width(by_width, fits, scheme, args.out)
-            logger.info("figure %s", path)
+            logger.info("figure %s", figure_width(by_width, fits, scheme, args.out))
+            logger.info("figure %s", figure_history(results, which, scheme, args.out))
         else:
             for maker in (figure_displacement, figure_phase_fields, figure_stress_maps):
                 logger.info("figure %s", maker(results, which, scheme, args.out))

@@ -75,6 +75,12 @@ def parameters_of(dataset: xr.Dataset) -> dict:
             from None
 
 
+def _umask() -> int:
+    mask = os.umask(0)
+    os.umask(mask)
+    return mask
+
+
 def write_netcdf(dataset: xr.Dataset, path, overwrite: bool = False) -> Path:
     """Write ``dataset`` to ``path`` atomically (temporary file + rename).
 
@@ -95,6 +101,7 @@ def write_netcdf(dataset: xr.Dataset, path, overwrite: bool = False) -> Path:
                     for name, var in dataset.data_vars.items()
                     if var.dtype.kind == "f" and var.ndim >= 2}
         dataset.to_netcdf(temporary, engine="netcdf4", format="NETCDF4", encoding=encoding)
+        os.chmod(temporary, 0o666 & ~_umask())  # mkstemp makes 0600 files
         os.replace(temporary, path)
     except BaseException:
         if os.path.exists(temporary):

@@ -71,6 +71,7 @@ def test_netcdf_round_trip_and_no_silent_overwrite(small_result, tmp_path):
         write_netcdf(small_result, path)
     write_netcdf(small_result, path, overwrite=True)
     assert not list(tmp_path.glob(".*.tmp"))
+    assert path.stat().st_mode & 0o044  # readable by others, like any new file
 
 
 @pytest.mark.parametrize("given,match", [
