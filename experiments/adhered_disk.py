@@ -39,7 +39,6 @@ import argparse
 import csv
 import json
 import logging
-import math
 import sys
 import time
 from dataclasses import dataclass, field
@@ -380,9 +379,12 @@ def figure_history(results, which, scheme, out: Path):
     axes[1].set_ylim(-2, 15)
     axes[2].set_ylabel("radius of ρ = ½ along +x [µm]")
     axes[2].set_ylim(min(settled) - 0.05, max(settled) + 0.05)
+    from matplotlib.ticker import NullFormatter
+
     for ax in axes:
         ax.set_xlabel("time [s]")
         ax.set_xlim(left=1e-2)
+        ax.xaxis.set_minor_formatter(NullFormatter())
     axes[0].legend(fontsize=7)
     name = "1a width study" if which == "width" else which
     fig.suptitle(f"Set-up {name}: approach to equilibrium ({scheme}; the error uses the "
@@ -415,17 +417,20 @@ def figure_width(results_by_width, fits, scheme, out: Path):
     plt = _pyplot()
     fig, ax = plt.subplots(figsize=(6.2, 4.4), constrained_layout=True)
     grid_w = np.linspace(0, 0.55, 50)
+    markers = {"E10-R0.5": ("o", None, 8), "E10-R0.75": ("^", None, 8), "E1-R0.5": ("s", "none", 9)}
     for colour, (e, r) in zip(COLOURS, CASES_1A):
         key = f"E{_fmt(e)}-R{_fmt(r)}"
         if key not in fits:
             continue
         fit = fits[key]
-        ax.plot(fit["widths_um"], 100 * np.array(fit["errors"]), "o", color=colour, ms=7,
+        marker, face, size = markers.get(key, ("o", None, 7))
+        ax.plot(fit["widths_um"], 100 * np.array(fit["errors"]), marker, color=colour, ms=size,
+                mfc=face, mew=1.5,
                 label=f"$E_N/E_C$ = {_fmt(e)}, $R_N/R_C$ = {_fmt(r)}:  a = "
                       f"{100 * fit['a_extrapolated']:+.2f} %")
         ax.plot(grid_w, 100 * (fit["a_extrapolated"] + fit["b_per_um"] * grid_w), "-",
                 color=colour, lw=1.1)
-        ax.plot(0, 100 * fit["a_extrapolated"], "s", color=colour, mfc="none", ms=7)
+        ax.plot(0, 100 * fit["a_extrapolated"], "D", color=colour, mfc="none", ms=6)
     from matplotlib.patches import Rectangle
 
     for w, target in TARGETS.items():
@@ -438,7 +443,7 @@ def figure_width(results_by_width, fits, scheme, out: Path):
     ax.set_xlabel("interface width w [µm]")
     ax.set_ylabel("relative edge-displacement error [%]\n(u_sim(r_C) − u_an(r_C)) / |u_an(r_C)|")
     ax.set_title(f"Set-up 1a: interface-width convergence ({scheme})\n"
-                 f"lines: error = a + b w, squares: extrapolation a to w → 0", fontsize=10)
+                 f"lines: error = a + b w, open diamonds: extrapolation a to w → 0", fontsize=10)
     ax.legend(fontsize=8)
     path = out / "adhered-disk_width-convergence.png"
     fig.savefig(path, dpi=120)
@@ -468,11 +473,11 @@ def main(argv=None):
                         help="load existing result files with matching parameters")
     parser.add_argument("--progress", action="store_true", help="show progress bars")
     args = parser.parse_args(argv)
-    for scheme in SCHEME_SETTINGS:
+    for settings in SCHEME_SETTINGS.values():
         if args.t_end is not None:
-            SCHEME_SETTINGS[scheme]["t_end"] = args.t_end
+            settings["t_end"] = args.t_end
         if args.equilibrium_tolerance is not None:
-            SCHEME_SETTINGS[scheme]["equilibrium_tolerance"] = args.equilibrium_tolerance
+            settings["equilibrium_tolerance"] = args.equilibrium_tolerance
     logging.basicConfig(level=logging.INFO, format="%(asctime)s %(message)s",
                         datefmt="%H:%M:%S", stream=sys.stdout)
     args.out.mkdir(parents=True, exist_ok=True)
