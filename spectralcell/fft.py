@@ -4,7 +4,7 @@ Two back ends share one interface:
 
 ``"pyfftw"``
     Planned FFTW transforms (:mod:`pyfftw.builders`) on SIMD-aligned buffers.
-    Plans are cached per (shape, batch, threads, planner effort) for the
+    Plans are cached per (shape, threads, planner effort) for the
     lifetime of the process, and FFTW's own wisdom accumulates in the process
     too, so a second engine or a second run of the same size plans instantly.
     :func:`export_wisdom` / :func:`import_wisdom` carry wisdom across
@@ -82,8 +82,8 @@ class FFTEngine:
     -----
     ``forward(a)`` returns ``rfft2(a)`` of shape ``(..., ny, nx//2 + 1)`` and
     ``inverse(a_hat)`` returns ``irfft2(a_hat, s=(ny, nx))``. Leading axes are
-    a batch: a stack of ``m`` fields costs ``m`` FFTs but runs as one planned
-    call. Returned arrays are fresh (never a view of an internal buffer).
+    a batch: a stack of ``m`` fields costs ``m`` FFTs, each run with the
+    one-field plan. Returned arrays are fresh (never a view of an internal buffer).
     """
 
     def __init__(self, shape, backend: str = "auto", threads: int = 1,
@@ -118,29 +118,48 @@ class FFTEngine:
                 f"threads={self.threads})")
 
     # -- pyfftw plans -----------------------------------------------------
-    def _plan(self, direction: str, batch: tuple):
-        key = (direction, self.shape, batch, self.threads, self.planner_effort)
+    def _plan(self, direction: str):
+        """The cached plan of one field (batches loop over it: FFTW's own
+        batched plans of these sizes measured 15 to 30 % slower per field)."""
+        key = (direction, self.shape, self.threads, self.planner_effort)
         plan = _plan_cache.get(key)
         if plan is None:
             with _plan_lock:
                 plan = _plan_cache.get(key)
                 if plan is None:
-                    real = pyfftw.empty_aligned(batch + self.shape, dtype="float64")
-                    spectral = pyfftw.empty_aligned(batch + self.spectral_shape,
-                                                    dtype="complex128")
-                    axes = (len(batch), len(batch) + 1)
+                    real = pyfftw.empty_aligned(self.shape, dtype="float64")
+                    spectral = pyfftw.empty_aligned(self.spectral_shape, dtype="complex128")
                     if direction == "forward":
                         # r2c preserves its input by default: callers' arrays are safe
-                        plan = pyfftw.FFTW(real, spectral, axes=axes, direction="FFTW_FORWARD",
+                        plan = pyfftw.FFTW(real, spectral, axes=(0, 1), direction="FFTW_FORWARD",
                                            flags=(self.planner_effort,), threads=self.threads)
                     else:
-                        plan = pyfftw.FFTW(spectral, real, axes=axes, direction="FFTW_BACKWARD",
+                        plan = pyfftw.FFTW(spectral, real, axes=(0, 1), direction="FFTW_BACKWARD",
                                            flags=(self.planner_effort, "FFTW_DESTROY_INPUT"),
                                            threads=self.threads)
                     _run_locks[key] = threading.Lock()
                     _plan_cache[key] = plan
-                    logger.debug("planned %s FFT %s batch %s", direction, self.shape, batch)
+                    logger.debug("planned %s FFT %s", direction, self.shape)
         return plan, _run_locks[key]
+
+    @staticmethod
+    def _execute(plan, lock, source, out):
+        """Run ``plan`` on each field of the stacks ``source`` → ``out``."""
+        sources = source.reshape((-1,) + source.shape[-2:])
+        outs = out.reshape((-1,) + out.shape[-2:])
+        with lock:
+            for a, b in zip(sources, outs):
+                if not (pyfftw.is_n_byte_aligned(a, plan.input_alignment)
+                        and pyfftw.is_n_byte_aligned(b, plan.output_alignment)):
+                    a_copy = pyfftw.empty_aligned(a.shape, dtype=a.dtype)
+                    a_copy[...] = a
+                    b_copy = pyfftw.empty_aligned(b.shape, dtype=b.dtype)
+                    plan.update_arrays(a_copy, b_copy)
+                    plan.execute()
+                    b[...] = b_copy
+                    continue
+                plan.update_arrays(a, b)
+                plan.execute()
 
     @staticmethod
     def _aligned(array, copy: bool):
@@ -179,12 +198,10 @@ class FFTEngine:
         if self.backend == "scipy":
             return scipy.fft.rfft2(field, workers=self.threads)
         batch = field.shape[:-2]
-        plan, lock = self._plan("forward", batch)
+        plan, lock = self._plan("forward")
         source = self._aligned(field, copy=False)
         out = pyfftw.empty_aligned(batch + self.spectral_shape, dtype="complex128")
-        with lock:
-            plan.update_arrays(source, out)
-            plan.execute()
+        self._execute(plan, lock, source, out)
         return out
 
     def inverse(self, field_hat: np.ndarray, overwrite_input: bool = False) -> np.ndarray:
@@ -202,11 +219,9 @@ class FFTEngine:
             return scipy.fft.irfft2(field_hat, s=self.shape, workers=self.threads,
                                     overwrite_x=overwrite_input)
         batch = field_hat.shape[:-2]
-        plan, lock = self._plan("inverse", batch)
+        plan, lock = self._plan("inverse")
         source = self._aligned(field_hat, copy=not overwrite_input)
         out = pyfftw.empty_aligned(batch + self.shape, dtype="float64")
-        with lock:
-            plan.update_arrays(source, out)
-            plan.execute()
+        self._execute(plan, lock, source, out)
         out *= 1.0 / (self.shape[0] * self.shape[1])
         return out

@@ -240,11 +240,10 @@ def test_second_engine_reuses_cached_plans():
     for key, plan in sfft._plan_cache.items():
         assert plans[key] is plan
 
-    # a new batch size is a new plan, the old ones stay
-    second.forward(np.stack([a, a]))
-    assert len(sfft._plan_cache) == after_first + 1
-    second.forward(np.stack([a, a]))
-    assert len(sfft._plan_cache) == after_first + 1
+    # a batch loops over the one-field plan: no new plan
+    stacked = second.forward(np.stack([a, 2 * a]))
+    assert len(sfft._plan_cache) == after_first
+    assert rel_err(stacked[1], 2 * second.forward(a)) < RTOL
 
 
 def test_scipy_back_end_does_not_plan():
