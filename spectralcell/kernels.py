@@ -203,16 +203,18 @@ def phase_explicit(phi, grad, hessian, velocity, diffusion, well_depth, stabilis
 
 
 @_jit
-def phase_update(phi_hat, explicit_hat, inverse_dt, stabilisation, diffusion, kx, ky):
-    """In place: Ê ← (φ̂/Δt + Ê)/(1/Δt + S + D|k|²) for a stack of fields."""
+def phase_update(phi_hat, explicit_hat, inverse_dt, stabilisation, diffusion, kx, ky, out):
+    """Ê ← (φ̂/Δt + Ê)/(1/Δt + S + D|k|²) for a stack of fields, in place and
+    into ``out`` (the inverse transform destroys Ê; ``out`` keeps φ̂⁺)."""
     m, ny, nk = explicit_hat.shape
     for j in range(ny):
         ky2 = ky[j] * ky[j]
         for i in range(nk):
             symbol = 1.0 / (inverse_dt + stabilisation + diffusion * (kx[i] * kx[i] + ky2))
             for f in range(m):
-                explicit_hat[f, j, i] = (phi_hat[f, j, i] * inverse_dt + explicit_hat[f, j, i]) \
-                    * symbol
+                value = (phi_hat[f, j, i] * inverse_dt + explicit_hat[f, j, i]) * symbol
+                explicit_hat[f, j, i] = value
+                out[f, j, i] = value
 
 
 @_jit

@@ -168,17 +168,23 @@ class Model:
                 f"{self.cell.nucleus.youngs_modulus:g} kPa, forces: {forces})")
 
     # -- phase fields ------------------------------------------------------
-    def fields(self, rho, psi) -> Fields:
-        """Transforms and derivatives of the phase fields (2 + 10 FFTs)."""
+    def fields(self, rho, psi, hats=None) -> Fields:
+        """Transforms and derivatives of the phase fields (2 + 10 FFTs).
+
+        ``hats``, the stack (ρ̂, ψ̂) when the caller has it, saves the 2
+        forward transforms.
+        """
         fft = self.fft
-        stack = fft.empty_real((2,))
-        stack[0], stack[1] = rho, psi
-        hats = fft.forward(stack)
+        if hats is None:
+            stack = fft.empty_real((2,))
+            stack[0], stack[1] = rho, psi
+            rho, psi = stack
+            hats = fft.forward(stack)
         derivative_hats = fft.empty_spectral((10,))
         kernels.phase_derivative_hats(hats[0], hats[1], self._kx, self._ky, self._kxd,
                                       self._kyd, derivative_hats)
         derivatives = fft.inverse(derivative_hats, overwrite_input=True)
-        return Fields(stack[0], stack[1], hats, derivatives[0:2], derivatives[2:4],
+        return Fields(rho, psi, hats, derivatives[0:2], derivatives[2:4],
                       derivatives[4:7], derivatives[7:10])
 
     def curvature_compensation(self, grad, hessian):

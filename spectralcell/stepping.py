@@ -63,6 +63,14 @@ class State:
     ``velocity`` the material velocity of the last step (the initial guess of
     an inner solve); both are part of the state so that a restarted run
     continues identically.
+
+    ``phase_hats`` (ρ̂, ψ̂ stacked) and ``displacement_hat`` (û) are the
+    spectral coefficients the step that made the state computed anyway; the
+    next step starts from them instead of transforming again (4 FFTs less).
+    They are derived data: ``None`` means "transform the real fields", and
+    :meth:`replace` drops them when the fields they belong to change. A
+    restart that is to continue bit for bit keeps them (a transform of the
+    real fields agrees with them only to round-off).
     """
 
     rho: np.ndarray
@@ -73,14 +81,18 @@ class State:
     dt: float = 0.0
     #: material velocity ∂t u of the last step (µm/s), the inner solve's guess
     velocity: np.ndarray | None = None
+    #: rfft2 of (ρ, ψ), shape (2, ny, nx//2+1), or None
+    phase_hats: np.ndarray | None = None
+    #: rfft2 of u, shape (2, ny, nx//2+1), or None
+    displacement_hat: np.ndarray | None = None
 
     def replace(self, **changes) -> "State":
+        """A copy with ``changes``; spectral coefficients of changed fields are dropped."""
+        if ("rho" in changes or "psi" in changes) and "phase_hats" not in changes:
+            changes["phase_hats"] = None
+        if "displacement" in changes and "displacement_hat" not in changes:
+            changes["displacement_hat"] = None
         return dataclasses.replace(self, **changes)
-
-    def __repr__(self):
-        return (f"State(t = {self.time:.6g} s, step {self.step}, grid {self.rho.shape}, "
-                f"max|u| = {np.abs(self.displacement).max():.4g} µm)")
-
 
 @dataclass
 class StepInfo:
@@ -116,7 +128,8 @@ class MechanicsScheme:
 
     def solve(self, model: Model, mechanics, residual, mass, numerics: Numerics, floor=0.0,
               guess=None):
-        """Return ``(increment, iterations)``.
+        """Return ``(increment, iterations, increment_hat)``; ``increment_hat``
+        is its rfft2 where the scheme had it at no cost, else ``None``.
 
         ``floor`` is an absolute residual norm below which an inner solve may
         stop; ``guess`` an initial increment for it (schemes without an inner
@@ -135,7 +148,7 @@ class ConstantReference(MechanicsScheme):
         reference = model.reference_moduli(mechanics)
         increment_hat = model.reference_inverse(model.fft.forward(residual), mass, *reference,
                                                 overwrite=True)
-        return model.fft.inverse(increment_hat), 0
+        return model.fft.inverse(increment_hat), 0, increment_hat
 
 
 class PreconditionedCG(MechanicsScheme):
@@ -178,7 +191,7 @@ class PreconditionedCG(MechanicsScheme):
 
         norm0 = math.sqrt(_dot(residual, residual))
         if norm0 == 0.0 or norm0 <= floor:
-            return np.zeros_like(residual), 0
+            return np.zeros_like(residual), 0, None
         target = max(numerics.cg_tolerance * norm0, floor)
         iterations = 0
         ap = fft.empty_real((2,))
@@ -189,7 +202,7 @@ class PreconditionedCG(MechanicsScheme):
             r = residual - ap
             iterations = 1
             if math.sqrt(_dot(r, r)) <= target:
-                return increment, iterations
+                return increment, iterations, None
         else:
             increment = np.zeros_like(residual)
             r = residual.copy()
@@ -209,7 +222,7 @@ class PreconditionedCG(MechanicsScheme):
         else:
             logger.warning("CG stopped at cg_max_iterations = %d with relative residual %.3g",
                            numerics.cg_max_iterations, math.sqrt(_dot(r, r)) / norm0)
-        return increment, iterations
+        return increment, iterations, None
 
     additive = True
     #: fraction of the stiffest moduli taken as the Fourier reference (CG is
@@ -252,8 +265,9 @@ class Stepper:
         self.model, self.numerics = model, numerics
         self.scheme = SCHEMES[numerics.scheme]()
         self.stabilisation = 2.0 * model.cell.well_depth
-        # phase-field derivatives 12, û 2, force residual 8, solve, phase update 4
-        self.ffts_per_step = 12 + 2 + 8 + self.scheme.ffts_per_solve + 4
+        # phase-field derivatives 10, force residual 8, solve, phase update 4
+        # (+ 2 for ρ̂, ψ̂ and 2 for û when the state does not carry them)
+        self.ffts_per_step = 10 + 8 + self.scheme.ffts_per_solve + 4
 
     def __repr__(self):
         return f"Stepper({self.scheme.name}, dt = {self.numerics.dt:g} s, model = {self.model!r})"
@@ -290,9 +304,15 @@ class Stepper:
         dt = min(state.dt or numerics.dt, numerics.dt)
         if dt_limit is not None:
             dt = min(dt, dt_limit)
-        fields = model.fields(state.rho, state.psi)
+        ffts = self.ffts_per_step
+        if state.phase_hats is None:
+            ffts += 2
+        fields = model.fields(state.rho, state.psi, state.phase_hats)
         mechanics = model.mechanics(fields)
-        u_hat = fft.forward(state.displacement)
+        u_hat = state.displacement_hat
+        if u_hat is None:
+            u_hat = fft.forward(state.displacement)
+            ffts += 2
         r0, residual_sq, drive_sq = model.force_residual(state.displacement, u_hat, fields,
                                                          mechanics)
         residual = self._relative(residual_sq, drive_sq)
@@ -302,8 +322,8 @@ class Stepper:
         floor = 0.1 * numerics.equilibrium_tolerance * math.sqrt(drive_sq) if drive_sq else 0.0
         while True:
             guess = None if state.velocity is None else state.velocity * dt
-            increment, its = self.scheme.solve(model, mechanics, r0, cell.friction / dt, numerics,
-                                               floor, guess)
+            increment, its, increment_hat = self.scheme.solve(
+                model, mechanics, r0, cell.friction / dt, numerics, floor, guess)
             iterations += its
             change = kernels.advective_change(increment, fields.grad_rho, fields.grad_psi)
             if not math.isfinite(change):
@@ -325,9 +345,11 @@ class Stepper:
                                    cell.well_depth, self.stabilisation,
                                    model._gradient_floor, explicit[index])
         explicit_hat = fft.forward(explicit)
+        phase_hats = fft.empty_spectral((2,))
         kernels.phase_update(fields.hats, explicit_hat, 1.0 / dt, self.stabilisation,
-                             cell.diffusion, model._kx, model._ky)
+                             cell.diffusion, model._kx, model._ky, phase_hats)
         rho_new, psi_new = fft.inverse(explicit_hat, overwrite_input=True)
+        displacement_hat = None if increment_hat is None else u_hat + increment_hat
         displacement = fft.empty_real((2,))
         finite, largest = kernels.add_and_check(state.displacement, increment, displacement)
         self._check(rho_new, psi_new, finite, largest, state, dt)
@@ -336,9 +358,8 @@ class Stepper:
         else:
             dt_next = numerics.dt
         new_state = State(rho_new, psi_new, displacement, state.time + dt, state.step + 1,
-                          dt_next, velocity)
-        ffts = self.ffts_per_step + iterations * self.scheme.ffts_per_iteration \
-            + rejected * self.scheme.ffts_per_solve
+                          dt_next, velocity, phase_hats, displacement_hat)
+        ffts += iterations * self.scheme.ffts_per_iteration + rejected * self.scheme.ffts_per_solve
         return new_state, StepInfo(dt, residual, change, rejected, iterations, ffts)
 
     def _check(self, rho, psi, displacement_finite, largest_displacement, state, dt):

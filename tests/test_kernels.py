@@ -76,9 +76,11 @@ def test_phase_explicit_and_update(setting):
     phi_hat = fields.hats.copy()
     symbol = 1 / 0.01 + 20.0 + cell.diffusion * model.grid.k_squared
     expected_hat = (phi_hat / 0.01 + explicit_hat) / symbol
+    kept = np.empty_like(explicit_hat)
     kernels.phase_update(phi_hat, explicit_hat, 1 / 0.01, 20.0, cell.diffusion, model._kx,
-                         model._ky)
+                         model._ky, kept)
     np.testing.assert_allclose(explicit_hat, expected_hat, rtol=1e-12)
+    np.testing.assert_array_equal(kept, explicit_hat)
 
 
 def test_helpers_and_checks(setting):
