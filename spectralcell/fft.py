@@ -112,6 +112,8 @@ class FFTEngine:
         self.backend = backend
         self.threads = int(threads)
         self.planner_effort = planner_effort
+        #: the normalisation 1/(ny nx) of the inverse transform
+        self.inverse_scale = 1.0 / (shape[0] * shape[1])
 
     def __repr__(self):
         return (f"FFTEngine(shape={self.shape}, backend={self.backend!r}, "
@@ -204,12 +206,15 @@ class FFTEngine:
         self._execute(plan, lock, source, out)
         return out
 
-    def inverse(self, field_hat: np.ndarray, overwrite_input: bool = False) -> np.ndarray:
+    def inverse(self, field_hat: np.ndarray, overwrite_input: bool = False,
+                normalise: bool = True) -> np.ndarray:
         """Normalised complex-to-real transform over the last two axes.
 
         Complex-to-real transforms destroy their input: the input is copied
         first unless ``overwrite_input`` is True (then its contents are
-        undefined afterwards; use it for temporaries).
+        undefined afterwards; use it for temporaries). ``normalise=False``
+        skips the factor :attr:`inverse_scale` = 1/(ny nx), for callers that
+        folded it into the coefficients they computed (one pass less).
         """
         field_hat = np.asarray(field_hat, dtype=np.complex128)
         if field_hat.shape[-2:] != self.spectral_shape:
@@ -217,11 +222,13 @@ class FFTEngine:
                              f"{self.spectral_shape}")
         if self.backend == "scipy":
             return scipy.fft.irfft2(field_hat, s=self.shape, workers=self.threads,
-                                    overwrite_x=overwrite_input)
+                                    overwrite_x=overwrite_input,
+                                    norm="backward" if normalise else "forward")
         batch = field_hat.shape[:-2]
         plan, lock = self._plan("inverse")
         source = self._aligned(field_hat, copy=not overwrite_input)
         out = pyfftw.empty_aligned(batch + self.shape, dtype="float64")
         self._execute(plan, lock, source, out)
-        out *= 1.0 / (self.shape[0] * self.shape[1])
+        if normalise:
+            out *= self.inverse_scale
         return out

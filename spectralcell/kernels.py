@@ -21,9 +21,10 @@ _jit = njit(cache=True, nogil=True, fastmath=False, boundscheck=False)
 
 
 @_jit
-def phase_derivative_hats(rho_hat, psi_hat, kx, ky, kxd, kyd, out):
+def phase_derivative_hats(rho_hat, psi_hat, kx, ky, kxd, kyd, scale, out):
     """out[0:2] = i k ρ̂ (gradient), out[2:4] = i k ψ̂, out[4:7] = (−kx², −ky²,
-    −kx ky) ρ̂ (Hessian xx, yy, xy), out[7:10] the same for ψ̂.
+    −kx ky) ρ̂ (Hessian xx, yy, xy), out[7:10] the same for ψ̂; all times
+    ``scale`` (the inverse transform's 1/N, folded in here).
 
     ``kx``/``ky`` are the full wavenumbers, ``kxd``/``kyd`` those of first
     derivatives (Nyquist zero); 1D arrays of length nx//2+1 and ny.
@@ -33,8 +34,8 @@ def phase_derivative_hats(rho_hat, psi_hat, kx, ky, kxd, kyd, out):
         kyj, kydj = ky[j], kyd[j]
         for i in range(nk):
             kxi, kxdi = kx[i], kxd[i]
-            a = rho_hat[j, i]
-            b = psi_hat[j, i]
+            a = rho_hat[j, i] * scale
+            b = psi_hat[j, i] * scale
             out[0, j, i] = 1j * kxdi * a
             out[1, j, i] = 1j * kydj * a
             out[2, j, i] = 1j * kxdi * b
@@ -67,15 +68,15 @@ def mechanics_coefficients(rho, psi, lam_c, mu_c, lam_n, mu_n, contraction, acti
 
 
 @_jit
-def strain_hats(u_hat, kxd, kyd, out):
-    """(ε̂_xx, ε̂_yy, ε̂_xy) = (i kx û_x, i ky û_y, ½ i (ky û_x + kx û_y))."""
+def strain_hats(u_hat, kxd, kyd, scale, out):
+    """(ε̂_xx, ε̂_yy, ε̂_xy) = (i kx û_x, i ky û_y, ½ i (ky û_x + kx û_y)) × ``scale``."""
     ny, nk = u_hat.shape[1], u_hat.shape[2]
     for j in range(ny):
         kyj = kyd[j]
         for i in range(nk):
             kxi = kxd[i]
-            a = u_hat[0, j, i]
-            b = u_hat[1, j, i]
+            a = u_hat[0, j, i] * scale
+            b = u_hat[1, j, i] * scale
             out[0, j, i] = 1j * kxi * a
             out[1, j, i] = 1j * kyj * b
             out[2, j, i] = 0.5j * (kyj * a + kxi * b)
@@ -97,13 +98,13 @@ def stress(strain, mu, lam, active, out):
 
 
 @_jit
-def divergence_hats(stress_hat, kxd, kyd, out):
-    """∇·σ: (i kx σ̂_xx + i ky σ̂_xy, i kx σ̂_xy + i ky σ̂_yy)."""
+def divergence_hats(stress_hat, kxd, kyd, scale, out):
+    """∇·σ: (i kx σ̂_xx + i ky σ̂_xy, i kx σ̂_xy + i ky σ̂_yy) × ``scale``."""
     ny, nk = stress_hat.shape[1], stress_hat.shape[2]
     for j in range(ny):
-        kyj = kyd[j]
+        kyj = kyd[j] * scale
         for i in range(nk):
-            kxi = kxd[i]
+            kxi = kxd[i] * scale
             sxy = stress_hat[2, j, i]
             out[0, j, i] = 1j * (kxi * stress_hat[0, j, i] + kyj * sxy)
             out[1, j, i] = 1j * (kxi * sxy + kyj * stress_hat[1, j, i])
@@ -203,9 +204,11 @@ def phase_explicit(phi, grad, hessian, velocity, diffusion, well_depth, stabilis
 
 
 @_jit
-def phase_update(phi_hat, explicit_hat, inverse_dt, stabilisation, diffusion, kx, ky, out):
-    """Ê ← (φ̂/Δt + Ê)/(1/Δt + S + D|k|²) for a stack of fields, in place and
-    into ``out`` (the inverse transform destroys Ê; ``out`` keeps φ̂⁺)."""
+def phase_update(phi_hat, explicit_hat, inverse_dt, stabilisation, diffusion, kx, ky, scale,
+                 out):
+    """φ̂⁺ = (φ̂/Δt + Ê)/(1/Δt + S + D|k|²) for a stack of fields into ``out``,
+    and ``scale`` φ̂⁺ into Ê (the input of the inverse transform, which
+    destroys it; ``scale`` is its 1/N)."""
     m, ny, nk = explicit_hat.shape
     for j in range(ny):
         ky2 = ky[j] * ky[j]
@@ -213,8 +216,8 @@ def phase_update(phi_hat, explicit_hat, inverse_dt, stabilisation, diffusion, kx
             symbol = 1.0 / (inverse_dt + stabilisation + diffusion * (kx[i] * kx[i] + ky2))
             for f in range(m):
                 value = (phi_hat[f, j, i] * inverse_dt + explicit_hat[f, j, i]) * symbol
-                explicit_hat[f, j, i] = value
                 out[f, j, i] = value
+                explicit_hat[f, j, i] = value * scale
 
 
 @_jit

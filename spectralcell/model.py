@@ -182,8 +182,8 @@ class Model:
             hats = fft.forward(stack)
         derivative_hats = fft.empty_spectral((10,))
         kernels.phase_derivative_hats(hats[0], hats[1], self._kx, self._ky, self._kxd,
-                                      self._kyd, derivative_hats)
-        derivatives = fft.inverse(derivative_hats, overwrite_input=True)
+                                      self._kyd, fft.inverse_scale, derivative_hats)
+        derivatives = fft.inverse(derivative_hats, overwrite_input=True, normalise=False)
         return Fields(rho, psi, hats, derivatives[0:2], derivatives[2:4],
                       derivatives[4:7], derivatives[7:10])
 
@@ -243,15 +243,16 @@ class Model:
         """∇·Σ(u) in real space from û (8 FFTs) and the real strain used."""
         fft = self.fft
         strain_hat = fft.empty_spectral((3,))
-        kernels.strain_hats(displacement_hat, self._kxd, self._kyd, strain_hat)
-        strain = fft.inverse(strain_hat, overwrite_input=True)
+        kernels.strain_hats(displacement_hat, self._kxd, self._kyd, fft.inverse_scale, strain_hat)
+        strain = fft.inverse(strain_hat, overwrite_input=True, normalise=False)
         stress = fft.empty_real((3,))
         kernels.stress(strain, mechanics.shear_modulus, mechanics.lame_lambda,
                        mechanics.active_stress if active else self._zeros, stress)
         stress_hat = fft.forward(stress)
         divergence_hat = fft.empty_spectral((2,))
-        kernels.divergence_hats(stress_hat, self._kxd, self._kyd, divergence_hat)
-        return fft.inverse(divergence_hat, overwrite_input=True), strain
+        kernels.divergence_hats(stress_hat, self._kxd, self._kyd, fft.inverse_scale,
+                                divergence_hat)
+        return fft.inverse(divergence_hat, overwrite_input=True, normalise=False), strain
 
     def force_residual(self, displacement, displacement_hat, fields: Fields,
                        mechanics: Mechanics):

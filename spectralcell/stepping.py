@@ -148,7 +148,10 @@ class ConstantReference(MechanicsScheme):
         reference = model.reference_moduli(mechanics)
         increment_hat = model.reference_inverse(model.fft.forward(residual), mass, *reference,
                                                 overwrite=True)
-        return model.fft.inverse(increment_hat), 0, increment_hat
+        fft = model.fft
+        increment = fft.inverse(increment_hat * fft.inverse_scale, overwrite_input=True,
+                                normalise=False)
+        return increment, 0, increment_hat
 
 
 class PreconditionedCG(MechanicsScheme):
@@ -177,7 +180,7 @@ class PreconditionedCG(MechanicsScheme):
         def precondition(r):
             """z = P⁻¹ r with its transform; returns (z, ẑ, r·z)."""
             z_hat = model.reference_inverse(fft.forward(r), mass, *reference, overwrite=True)
-            z = fft.inverse(z_hat)
+            z = fft.inverse(z_hat * fft.inverse_scale, overwrite_input=True, normalise=False)
             if jacobi is None:
                 return z, z_hat, _dot(r, z)
             rz = kernels.jacobi_add(jacobi, r, z, scratch)
@@ -347,8 +350,8 @@ class Stepper:
         explicit_hat = fft.forward(explicit)
         phase_hats = fft.empty_spectral((2,))
         kernels.phase_update(fields.hats, explicit_hat, 1.0 / dt, self.stabilisation,
-                             cell.diffusion, model._kx, model._ky, phase_hats)
-        rho_new, psi_new = fft.inverse(explicit_hat, overwrite_input=True)
+                             cell.diffusion, model._kx, model._ky, fft.inverse_scale, phase_hats)
+        rho_new, psi_new = fft.inverse(explicit_hat, overwrite_input=True, normalise=False)
         displacement_hat = None if increment_hat is None else u_hat + increment_hat
         displacement = fft.empty_real((2,))
         finite, largest = kernels.add_and_check(state.displacement, increment, displacement)

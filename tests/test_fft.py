@@ -222,6 +222,19 @@ def test_numpy_integer_threads_accepted():
     assert FFTEngine((16, 16), backend="scipy", threads=np.int64(2)).threads == 2
 
 
+@pytest.mark.parametrize("backend", BACKENDS)
+def test_inverse_without_normalisation(backend):
+    """normalise=False returns ny·nx times the normalised inverse, so callers
+    can fold 1/N (``inverse_scale``) into coefficients they compute anyway."""
+    shape = (24, 40)
+    engine = FFTEngine(shape, backend=backend)
+    assert engine.inverse_scale == 1.0 / (24 * 40)
+    a_hat = engine.forward(random_field(shape, seed=5))
+    scaled = engine.inverse(a_hat * engine.inverse_scale, overwrite_input=True, normalise=False)
+    assert rel_err(scaled, engine.inverse(a_hat)) < RTOL
+    assert rel_err(engine.inverse(a_hat, normalise=False), 24 * 40 * engine.inverse(a_hat)) < RTOL
+
+
 # -- plan cache and wisdom -----------------------------------------------------
 @needs_pyfftw
 def test_second_engine_reuses_cached_plans():

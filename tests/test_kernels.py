@@ -78,9 +78,9 @@ def test_phase_explicit_and_update(setting):
     expected_hat = (phi_hat / 0.01 + explicit_hat) / symbol
     kept = np.empty_like(explicit_hat)
     kernels.phase_update(phi_hat, explicit_hat, 1 / 0.01, 20.0, cell.diffusion, model._kx,
-                         model._ky, kept)
-    np.testing.assert_allclose(explicit_hat, expected_hat, rtol=1e-12)
-    np.testing.assert_array_equal(kept, explicit_hat)
+                         model._ky, 0.25, kept)
+    np.testing.assert_allclose(kept, expected_hat, rtol=1e-12)
+    np.testing.assert_allclose(explicit_hat, 0.25 * expected_hat, rtol=1e-12)
 
 
 def test_helpers_and_checks(setting):
