@@ -6,9 +6,14 @@ Fields:
 
 ``fft_ms``
     one real 2D FFT (rfft2) of the grid with the run's engine, timed in this
-    process (best of several repeats) on fields taken in turn from a pool
-    larger than the CPU caches, as in a step; ``fft_ms_in_cache`` times one
-    field transformed again and again (faster: it stays in cache).
+    process on fields taken in turn from a pool larger than the CPU caches, as
+    in a step: the median of samples of 8 transforms taken before, every 5
+    steps during and after the run (``fft_ms_spread``: their 10th and 90th
+    percentiles, a measure of the machine's drift); ``fft_ms_in_cache`` times one
+    field transformed again and again (faster: it stays in cache);
+    ``inverse_fft_ms`` one inverse (irfft2, normalised, input copied) sampled
+    like ``fft_ms``. Most of a step's transforms are inverses
+    (``ffts_per_step_counted_forward_inverse``).
 ``ms_per_step``, ``fft_equivalents_per_step``
     mean wall time of a step (and ÷ fft_ms) over the run.
 ``steps_to_equilibrium``, ``seconds_to_equilibrium``, ``fft_equivalents_to_equilibrium``
@@ -76,9 +81,24 @@ def main(argv=None):
     # way, cycling through a pool of distinct fields larger than the caches;
     # the in-cache time of one repeated field is reported too.
     pool = [rng.standard_normal(grid.shape) for _ in range(max(4, (64 << 20) // (8 * grid.shape[0] * grid.shape[1])))]
-    model.fft.forward(pool[0])  # plan
+    spectra = [model.fft.forward(a) for a in pool]  # also plans both directions
+    model.fft.inverse(spectra[0])
     cycle = iter(range(10 ** 9))
-    fft_seconds = time_call(lambda: model.fft.forward(pool[next(cycle) % len(pool)]))
+    # The machines are shared and their speed drifts by tens of per cent
+    # within minutes: FFTs are timed again every few steps during the run
+    # and the median is the unit, so that step and FFT see the same machine.
+    forward_samples, inverse_samples = [], []
+
+    def sample_ffts(count=8):
+        for samples, call, source in ((forward_samples, model.fft.forward, pool),
+                                      (inverse_samples, model.fft.inverse, spectra)):
+            start = time.perf_counter()
+            for _ in range(count):
+                call(source[next(cycle) % len(source)])
+            samples.append((time.perf_counter() - start) / count)
+
+    for _ in range(5):
+        sample_ffts()
     fft_in_cache = time_call(lambda: model.fft.forward(pool[0]))
 
     walls, edges = [], []
@@ -88,11 +108,17 @@ def main(argv=None):
         now = time.perf_counter()
         walls.append(now - last[0])
         edges.append(diagnostics.edge_displacement(state.rho, state.displacement, grid))
+        if len(walls) % 5 == 0:
+            sample_ffts()
         last[0] = time.perf_counter()
 
     last[0] = time.perf_counter()
     state, history = integrate(stepper, run.state, run.t_end, until_equilibrium=True,
                                progress=False, callback=callback)
+    for _ in range(5):
+        sample_ffts()
+    fft_seconds = float(np.median(forward_samples))
+    inverse_seconds = float(np.median(inverse_samples))
     edges = np.asarray(edges)
     final = edges[-1]
     inside = np.abs(edges / final - 1.0) <= 1e-3
@@ -106,11 +132,14 @@ def main(argv=None):
         "benchmark": "adhered_disk", "grid": args.grid, "scheme": args.scheme,
         "dt_max": args.dt, "fft_backend": model.fft.backend, "threads": args.threads,
         "fft_ms": 1e3 * fft_seconds,
+        "fft_ms_spread": [1e3 * float(np.percentile(forward_samples, q)) for q in (10, 90)],
         "fft_ms_in_cache": 1e3 * fft_in_cache,
+        "inverse_fft_ms": 1e3 * inverse_seconds,
         "ms_per_step": ms_per_step,
         "fft_equivalents_per_step": ms_per_step / (1e3 * fft_seconds),
         "fft_equivalents_per_step_in_cache": ms_per_step / (1e3 * fft_in_cache),
         "ffts_per_step_counted": history.ffts / max(history.steps, 1),
+        "ffts_per_step_counted_forward_inverse": list(stepper.ffts_per_step_split),
         "steps_to_equilibrium": steps_to_equilibrium,
         "simulated_time_to_equilibrium": float(history.time[steps_to_equilibrium - 1]),
         "seconds_to_equilibrium": seconds,

@@ -9,8 +9,8 @@ Reproduces
 * 1c  contraction restricted to the cytoplasm, f = 0, 0.2, 0.5, 1
       (E_N/E_C = 2, R_N/R_C = 0.5);
 * width  interface-width convergence of the 1a cases: the relative error of the
-      edge displacement u_r(r_C) against the analytic solution at w = 0.5 and
-      0.25 µm and its linear extrapolation error(w) = a + b w to w -> 0.
+      edge displacement u_r(r_C) against the analytic solution at w = 0.5, 0.35
+      and 0.25 µm and its extrapolation error(w) = a + b w + c w² to w -> 0.
 
 Every run is saved as ``<out>/adhered-disk_<case>.nc``; the figures are PNGs in
 ``<out>``; ``<out>/adhered_disk_summary.csv`` (and ``.json``, with the width
@@ -59,7 +59,7 @@ SCHEME_SETTINGS = {
     "semi-implicit": {"dt": 0.01, "equilibrium_tolerance": 1e-3, "t_end": 10.0},
 }
 
-WIDTHS = (0.5, 0.25)
+WIDTHS = (0.5, 0.35, 0.25)
 TARGETS = {0.5: 0.08, 0.25: 0.04, 0.0: 0.01}   # |relative edge error| targets of the issue
 
 
@@ -396,7 +396,12 @@ def figure_history(results, which, scheme, out: Path):
 
 
 def width_fits(results_by_width: dict) -> dict:
-    """error(w) = a + b w through the points of each 1a case (least squares)."""
+    """Extrapolation of the edge error of each 1a case to w -> 0.
+
+    With two widths: error(w) = a + b w. With three or more: error(w) =
+    a + b w + c w² (least squares), the next term of the expansion in w;
+    the linear fit through the two smallest widths is kept beside it.
+    """
     fits = {}
     for e, r in CASES_1A:
         key = f"E{_fmt(e)}-R{_fmt(r)}"
@@ -405,11 +410,19 @@ def width_fits(results_by_width: dict) -> dict:
         if len(points) < 2:
             continue
         w, err = np.array(points).T
-        b, a = np.polyfit(w, err, 1)
-        fits[key] = {"widths_um": w.tolist(), "errors": err.tolist(), "a_extrapolated": float(a),
-                     "b_per_um": float(b),
-                     "pass": {f"w={_fmt(wi)}": bool(abs(ei) <= TARGETS.get(wi, np.inf))
-                              for wi, ei in zip(w, err)} | {"w->0": bool(abs(a) <= TARGETS[0.0])}}
+        b_lin, a_lin = np.polyfit(w[:2], err[:2], 1)
+        fit = {"widths_um": w.tolist(), "errors": err.tolist(),
+               "linear_smallest_two": {"a": float(a_lin), "b_per_um": float(b_lin)}}
+        if len(w) >= 3:
+            c, b, a = np.polyfit(w, err, 2)
+            fit.update(model="a + b w + c w^2", a_extrapolated=float(a), b_per_um=float(b),
+                       c_per_um2=float(c))
+        else:
+            fit.update(model="a + b w", a_extrapolated=float(a_lin), b_per_um=float(b_lin))
+        fit["pass"] = {f"w={_fmt(wi)}": bool(abs(ei) <= TARGETS.get(wi, np.inf))
+                       for wi, ei in zip(w, err) if wi in TARGETS} | {
+            "w->0": bool(abs(fit["a_extrapolated"]) <= TARGETS[0.0])}
+        fits[key] = fit
     return fits
 
 
@@ -428,7 +441,8 @@ def figure_width(results_by_width, fits, scheme, out: Path):
                 mfc=face, mew=1.5,
                 label=f"$E_N/E_C$ = {_fmt(e)}, $R_N/R_C$ = {_fmt(r)}:  a = "
                       f"{100 * fit['a_extrapolated']:+.2f} %")
-        ax.plot(grid_w, 100 * (fit["a_extrapolated"] + fit["b_per_um"] * grid_w), "-",
+        curve = fit["a_extrapolated"] + fit["b_per_um"] * grid_w + fit.get("c_per_um2", 0.0) * grid_w ** 2
+        ax.plot(grid_w, 100 * curve, "-",
                 color=colour, lw=1.1)
         ax.plot(0, 100 * fit["a_extrapolated"], "D", color=colour, mfc="none", ms=6)
     from matplotlib.patches import Rectangle
@@ -443,7 +457,7 @@ def figure_width(results_by_width, fits, scheme, out: Path):
     ax.set_xlabel("interface width w [µm]")
     ax.set_ylabel("relative edge-displacement error [%]\n(u_sim(r_C) − u_an(r_C)) / |u_an(r_C)|")
     ax.set_title(f"Set-up 1a: interface-width convergence ({scheme})\n"
-                 f"lines: error = a + b w, open diamonds: extrapolation a to w → 0", fontsize=10)
+                 f"lines: error = a + b w (+ c w² with three widths), open diamonds: a at w → 0", fontsize=10)
     ax.legend(fontsize=8)
     path = out / "adhered-disk_width-convergence.png"
     fig.savefig(path, dpi=120)

@@ -271,6 +271,9 @@ class Stepper:
         # phase-field derivatives 10, force residual 8, solve, phase update 4
         # (+ 2 for ρ̂, ψ̂ and 2 for û when the state does not carry them)
         self.ffts_per_step = 10 + 8 + self.scheme.ffts_per_solve + 4
+        #: (forward, inverse) transforms of a step from a state carrying its spectra
+        self.ffts_per_step_split = (3 + 2 + self.scheme.ffts_per_solve // 2,
+                                    10 + 3 + 2 + 2 + self.scheme.ffts_per_solve // 2)
 
     def __repr__(self):
         return f"Stepper({self.scheme.name}, dt = {self.numerics.dt:g} s, model = {self.model!r})"
