@@ -206,6 +206,48 @@ class FFTEngine:
         self._execute(plan, lock, source, out)
         return out
 
+    def inverse_each(self, count: int, fill) -> np.ndarray:
+        """Unnormalised inverse transforms of ``count`` fields made one at a time.
+
+        ``fill(i, buffer)`` writes the coefficients of field ``i`` into one
+        scratch spectral array, which the transform then consumes. Making
+        each field just before its transform keeps the scratch array in
+        cache; a step's derivative, strain and divergence fields cost about
+        half as much this way as computed all at once and transformed as a
+        batch. ``fill`` folds in :attr:`inverse_scale`. Returns
+        ``(count, ny, nx)``.
+        """
+        out = self.empty_real((count,))
+        buffer = self.empty_spectral()
+        if self.backend == "scipy":
+            for i in range(count):
+                fill(i, buffer)
+                out[i] = scipy.fft.irfft2(buffer, s=self.shape, workers=self.threads,
+                                          overwrite_x=True, norm="forward")
+            return out
+        plan, lock = self._plan("inverse")
+        for i in range(count):
+            fill(i, buffer)
+            self._execute(plan, lock, buffer, out[i])
+        return out
+
+    def forward_each(self, count: int, fill) -> np.ndarray:
+        """Forward transforms of ``count`` real fields that ``fill(i, buffer)``
+        writes one at a time into one scratch array (see :meth:`inverse_each`).
+        Returns ``(count, ny, nx//2+1)``."""
+        out = self.empty_spectral((count,))
+        buffer = self.empty_real()
+        if self.backend == "scipy":
+            for i in range(count):
+                fill(i, buffer)
+                out[i] = scipy.fft.rfft2(buffer, workers=self.threads)
+            return out
+        plan, lock = self._plan("forward")
+        for i in range(count):
+            fill(i, buffer)
+            self._execute(plan, lock, buffer, out[i])
+        return out
+
     def inverse(self, field_hat: np.ndarray, overwrite_input: bool = False,
                 normalise: bool = True) -> np.ndarray:
         """Normalised complex-to-real transform over the last two axes.

@@ -20,32 +20,36 @@ from numba import njit
 _jit = njit(cache=True, nogil=True, fastmath=False, boundscheck=False)
 
 
+#: (field, derivative) of each of the 10 phase-field derivative fields, in the
+#: order of :class:`spectralcell.model.Fields`: ∇ρ, ∇ψ, Hessian of ρ, of ψ;
+#: derivative 0 ∂x, 1 ∂y, 2 ∂xx, 3 ∂yy, 4 ∂xy
+PHASE_DERIVATIVES = ((0, 0), (0, 1), (1, 0), (1, 1), (0, 2), (0, 3), (0, 4), (1, 2), (1, 3),
+                     (1, 4))
+
+
 @_jit
-def phase_derivative_hats(rho_hat, psi_hat, kx, ky, kxd, kyd, scale, out):
-    """out[0:2] = i k ρ̂ (gradient), out[2:4] = i k ψ̂, out[4:7] = (−kx², −ky²,
-    −kx ky) ρ̂ (Hessian xx, yy, xy), out[7:10] the same for ψ̂; all times
-    ``scale`` (the inverse transform's 1/N, folded in here).
+def derivative_hat(phi_hat, which, kx, ky, kxd, kyd, scale, out):
+    """out = ``scale`` × (i kx, i ky, −kx², −ky², −kx ky)[which] φ̂.
 
     ``kx``/``ky`` are the full wavenumbers, ``kxd``/``kyd`` those of first
-    derivatives (Nyquist zero); 1D arrays of length nx//2+1 and ny.
+    derivatives (Nyquist zero); 1D arrays of length nx//2+1 and ny. The
+    mixed derivative uses first-derivative wavenumbers.
     """
-    ny, nk = rho_hat.shape
+    ny, nk = phi_hat.shape
     for j in range(ny):
         kyj, kydj = ky[j], kyd[j]
         for i in range(nk):
-            kxi, kxdi = kx[i], kxd[i]
-            a = rho_hat[j, i] * scale
-            b = psi_hat[j, i] * scale
-            out[0, j, i] = 1j * kxdi * a
-            out[1, j, i] = 1j * kydj * a
-            out[2, j, i] = 1j * kxdi * b
-            out[3, j, i] = 1j * kydj * b
-            out[4, j, i] = -kxi * kxi * a
-            out[5, j, i] = -kyj * kyj * a
-            out[6, j, i] = -kxdi * kydj * a
-            out[7, j, i] = -kxi * kxi * b
-            out[8, j, i] = -kyj * kyj * b
-            out[9, j, i] = -kxdi * kydj * b
+            a = phi_hat[j, i] * scale
+            if which == 0:
+                out[j, i] = 1j * kxd[i] * a
+            elif which == 1:
+                out[j, i] = 1j * kydj * a
+            elif which == 2:
+                out[j, i] = -kx[i] * kx[i] * a
+            elif which == 3:
+                out[j, i] = -kyj * kyj * a
+            else:
+                out[j, i] = -kxd[i] * kydj * a
 
 
 @_jit
@@ -68,46 +72,49 @@ def mechanics_coefficients(rho, psi, lam_c, mu_c, lam_n, mu_n, contraction, acti
 
 
 @_jit
-def strain_hats(u_hat, kxd, kyd, scale, out):
-    """(ε̂_xx, ε̂_yy, ε̂_xy) = (i kx û_x, i ky û_y, ½ i (ky û_x + kx û_y)) × ``scale``."""
+def strain_hat(u_hat, component, kxd, kyd, scale, out):
+    """One strain component × ``scale``: ε̂_xx = i kx û_x (0), ε̂_yy = i ky û_y
+    (1), ε̂_xy = ½ i (ky û_x + kx û_y) (2)."""
     ny, nk = u_hat.shape[1], u_hat.shape[2]
-    for j in range(ny):
-        kyj = kyd[j]
-        for i in range(nk):
-            kxi = kxd[i]
-            a = u_hat[0, j, i] * scale
-            b = u_hat[1, j, i] * scale
-            out[0, j, i] = 1j * kxi * a
-            out[1, j, i] = 1j * kyj * b
-            out[2, j, i] = 0.5j * (kyj * a + kxi * b)
-
-
-@_jit
-def stress(strain, mu, lam, active, out):
-    """σ = 2 μ ε + (λ tr ε + s) 1, components (xx, yy, xy)."""
-    ny, nx = mu.shape
-    for j in range(ny):
-        for i in range(nx):
-            exx = strain[0, j, i]
-            eyy = strain[1, j, i]
-            m2 = 2.0 * mu[j, i]
-            iso = lam[j, i] * (exx + eyy) + active[j, i]
-            out[0, j, i] = m2 * exx + iso
-            out[1, j, i] = m2 * eyy + iso
-            out[2, j, i] = m2 * strain[2, j, i]
-
-
-@_jit
-def divergence_hats(stress_hat, kxd, kyd, scale, out):
-    """∇·σ: (i kx σ̂_xx + i ky σ̂_xy, i kx σ̂_xy + i ky σ̂_yy) × ``scale``."""
-    ny, nk = stress_hat.shape[1], stress_hat.shape[2]
     for j in range(ny):
         kyj = kyd[j] * scale
         for i in range(nk):
             kxi = kxd[i] * scale
-            sxy = stress_hat[2, j, i]
-            out[0, j, i] = 1j * (kxi * stress_hat[0, j, i] + kyj * sxy)
-            out[1, j, i] = 1j * (kxi * sxy + kyj * stress_hat[1, j, i])
+            if component == 0:
+                out[j, i] = 1j * kxi * u_hat[0, j, i]
+            elif component == 1:
+                out[j, i] = 1j * kyj * u_hat[1, j, i]
+            else:
+                out[j, i] = 0.5j * (kyj * u_hat[0, j, i] + kxi * u_hat[1, j, i])
+
+
+@_jit
+def stress_component(strain, mu, lam, active, component, out):
+    """One component of σ = 2 μ ε + (λ tr ε + s) 1: xx (0), yy (1), xy (2)."""
+    ny, nx = mu.shape
+    for j in range(ny):
+        for i in range(nx):
+            if component == 2:
+                out[j, i] = 2.0 * mu[j, i] * strain[2, j, i]
+            else:
+                exx = strain[0, j, i]
+                eyy = strain[1, j, i]
+                out[j, i] = (2.0 * mu[j, i] * strain[component, j, i]
+                             + lam[j, i] * (exx + eyy) + active[j, i])
+
+
+@_jit
+def divergence_hat(stress_hat, component, kxd, kyd, scale, out):
+    """One component of ∇·σ × ``scale``: i kx σ̂_xx + i ky σ̂_xy (0),
+    i kx σ̂_xy + i ky σ̂_yy (1)."""
+    ny, nk = stress_hat.shape[1], stress_hat.shape[2]
+    first = 0 if component == 0 else 2
+    second = 2 if component == 0 else 1
+    for j in range(ny):
+        kyj = kyd[j] * scale
+        for i in range(nk):
+            out[j, i] = 1j * (kxd[i] * scale * stress_hat[first, j, i]
+                              + kyj * stress_hat[second, j, i])
 
 
 @_jit
@@ -205,10 +212,11 @@ def phase_explicit(phi, grad, hessian, velocity, diffusion, well_depth, stabilis
 
 @_jit
 def phase_update(phi_hat, explicit_hat, inverse_dt, stabilisation, diffusion, kx, ky, scale,
-                 out):
-    """φ̂⁺ = (φ̂/Δt + Ê)/(1/Δt + S + D|k|²) for a stack of fields into ``out``,
-    and ``scale`` φ̂⁺ into Ê (the input of the inverse transform, which
-    destroys it; ``scale`` is its 1/N)."""
+                 kept, scaled):
+    """φ̂⁺ = (φ̂/Δt + Ê)/(1/Δt + S + D|k|²) for a stack of fields into
+    ``kept``, and ``scale`` φ̂⁺ into ``scaled`` (the input of the inverse
+    transform, which destroys it; ``scale`` is its 1/N). ``scaled`` may be
+    ``explicit_hat`` itself."""
     m, ny, nk = explicit_hat.shape
     for j in range(ny):
         ky2 = ky[j] * ky[j]
@@ -216,8 +224,8 @@ def phase_update(phi_hat, explicit_hat, inverse_dt, stabilisation, diffusion, kx
             symbol = 1.0 / (inverse_dt + stabilisation + diffusion * (kx[i] * kx[i] + ky2))
             for f in range(m):
                 value = (phi_hat[f, j, i] * inverse_dt + explicit_hat[f, j, i]) * symbol
-                out[f, j, i] = value
-                explicit_hat[f, j, i] = value * scale
+                kept[f, j, i] = value
+                scaled[f, j, i] = value * scale
 
 
 @_jit

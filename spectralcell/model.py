@@ -180,10 +180,13 @@ class Model:
             stack[0], stack[1] = rho, psi
             rho, psi = stack
             hats = fft.forward(stack)
-        derivative_hats = fft.empty_spectral((10,))
-        kernels.phase_derivative_hats(hats[0], hats[1], self._kx, self._ky, self._kxd,
-                                      self._kyd, fft.inverse_scale, derivative_hats)
-        derivatives = fft.inverse(derivative_hats, overwrite_input=True, normalise=False)
+        kx, ky, kxd, kyd, scale = self._kx, self._ky, self._kxd, self._kyd, fft.inverse_scale
+
+        def fill(index, out):
+            field, which = kernels.PHASE_DERIVATIVES[index]
+            kernels.derivative_hat(hats[field], which, kx, ky, kxd, kyd, scale, out)
+
+        derivatives = fft.inverse_each(10, fill)
         return Fields(rho, psi, hats, derivatives[0:2], derivatives[2:4],
                       derivatives[4:7], derivatives[7:10])
 
@@ -242,17 +245,16 @@ class Model:
     def stress_divergence(self, displacement_hat, mechanics: Mechanics, active=True):
         """∇·Σ(u) in real space from û (8 FFTs) and the real strain used."""
         fft = self.fft
-        strain_hat = fft.empty_spectral((3,))
-        kernels.strain_hats(displacement_hat, self._kxd, self._kyd, fft.inverse_scale, strain_hat)
-        strain = fft.inverse(strain_hat, overwrite_input=True, normalise=False)
-        stress = fft.empty_real((3,))
-        kernels.stress(strain, mechanics.shear_modulus, mechanics.lame_lambda,
-                       mechanics.active_stress if active else self._zeros, stress)
-        stress_hat = fft.forward(stress)
-        divergence_hat = fft.empty_spectral((2,))
-        kernels.divergence_hats(stress_hat, self._kxd, self._kyd, fft.inverse_scale,
-                                divergence_hat)
-        return fft.inverse(divergence_hat, overwrite_input=True, normalise=False), strain
+        kxd, kyd, scale = self._kxd, self._kyd, fft.inverse_scale
+        strain = fft.inverse_each(3, lambda component, out: kernels.strain_hat(
+            displacement_hat, component, kxd, kyd, scale, out))
+        mu, lam = mechanics.shear_modulus, mechanics.lame_lambda
+        active_stress = mechanics.active_stress if active else self._zeros
+        stress_hat = fft.forward_each(3, lambda component, out: kernels.stress_component(
+            strain, mu, lam, active_stress, component, out))
+        divergence = fft.inverse_each(2, lambda component, out: kernels.divergence_hat(
+            stress_hat, component, kxd, kyd, scale, out))
+        return divergence, strain
 
     def force_residual(self, displacement, displacement_hat, fields: Fields,
                        mechanics: Mechanics):

@@ -343,18 +343,25 @@ class Stepper:
             rejected += 1
         # phase fields: (1/Δt + S − DΔ) φ⁺ = φ/Δt + S φ + N(φ, v), v = δ/Δt
         velocity = increment / dt
-        explicit = fft.empty_real((2,))
-        for index, (phi, grad, hessian) in enumerate(
-                ((state.rho, fields.grad_rho, fields.hessian_rho),
-                 (state.psi, fields.grad_psi, fields.hessian_psi))):
+        phases = ((state.rho, fields.grad_rho, fields.hessian_rho),
+                  (state.psi, fields.grad_psi, fields.hessian_psi))
+
+        def explicit_part(index, out):
+            phi, grad, hessian = phases[index]
             kernels.phase_explicit(phi, grad, hessian, velocity, cell.diffusion,
                                    cell.well_depth, self.stabilisation,
-                                   model._gradient_floor, explicit[index])
-        explicit_hat = fft.forward(explicit)
+                                   model._gradient_floor, out)
+
+        explicit_hat = fft.forward_each(2, explicit_part)
         phase_hats = fft.empty_spectral((2,))
-        kernels.phase_update(fields.hats, explicit_hat, 1.0 / dt, self.stabilisation,
-                             cell.diffusion, model._kx, model._ky, fft.inverse_scale, phase_hats)
-        rho_new, psi_new = fft.inverse(explicit_hat, overwrite_input=True, normalise=False)
+
+        def updated(index, out):
+            part = slice(index, index + 1)
+            kernels.phase_update(fields.hats[part], explicit_hat[part], 1.0 / dt,
+                                 self.stabilisation, cell.diffusion, model._kx, model._ky,
+                                 fft.inverse_scale, phase_hats[part], out[np.newaxis])
+
+        rho_new, psi_new = fft.inverse_each(2, updated)
         displacement_hat = None if increment_hat is None else u_hat + increment_hat
         displacement = fft.empty_real((2,))
         finite, largest = kernels.add_and_check(state.displacement, increment, displacement)

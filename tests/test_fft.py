@@ -235,6 +235,30 @@ def test_inverse_without_normalisation(backend):
     assert rel_err(engine.inverse(a_hat, normalise=False), 24 * 40 * engine.inverse(a_hat)) < RTOL
 
 
+@pytest.mark.parametrize("backend", BACKENDS)
+def test_transforms_of_fields_made_one_at_a_time(backend):
+    """inverse_each / forward_each equal the batch transforms of the fields
+    that ``fill`` writes (inverse_each unnormalised, by its contract)."""
+    shape = (24, 40)
+    engine = FFTEngine(shape, backend=backend)
+    fields = random_field((3,) + shape, seed=9)
+    spectra = engine.forward(fields)
+    calls = []
+
+    def fill_spectral(i, out):
+        calls.append(i)
+        out[...] = spectra[i] * engine.inverse_scale
+
+    back = engine.inverse_each(3, fill_spectral)
+    assert calls == [0, 1, 2]
+    assert rel_err(back, fields) < RTOL
+
+    def fill_real(i, out):
+        out[...] = fields[i]
+
+    assert rel_err(engine.forward_each(3, fill_real), spectra) < RTOL
+
+
 # -- plan cache and wisdom -----------------------------------------------------
 @needs_pyfftw
 def test_second_engine_reuses_cached_plans():

@@ -27,10 +27,13 @@ def setting():
 def test_phase_field_derivatives(setting):
     model, fields, _, _ = setting
     grid = model.grid
-    np.testing.assert_allclose(fields.grad_rho, np.real(np.fft.irfft2(
-        operators.gradient(np.fft.rfft2(fields.rho), grid), s=grid.shape)), atol=1e-12)
-    np.testing.assert_allclose(fields.hessian_psi, np.fft.irfft2(
-        operators.hessian(np.fft.rfft2(fields.psi), grid), s=grid.shape), atol=1e-10)
+    for phi, grad, hessian in ((fields.rho, fields.grad_rho, fields.hessian_rho),
+                               (fields.psi, fields.grad_psi, fields.hessian_psi)):
+        phi_hat = np.fft.rfft2(phi)
+        np.testing.assert_allclose(grad, np.fft.irfft2(operators.gradient(phi_hat, grid),
+                                                       s=grid.shape), atol=1e-12)
+        np.testing.assert_allclose(hessian, np.fft.irfft2(operators.hessian(phi_hat, grid),
+                                                          s=grid.shape), atol=1e-10)
 
 
 def test_mechanics_coefficients(setting):
@@ -78,7 +81,7 @@ def test_phase_explicit_and_update(setting):
     expected_hat = (phi_hat / 0.01 + explicit_hat) / symbol
     kept = np.empty_like(explicit_hat)
     kernels.phase_update(phi_hat, explicit_hat, 1 / 0.01, 20.0, cell.diffusion, model._kx,
-                         model._ky, 0.25, kept)
+                         model._ky, 0.25, kept, explicit_hat)
     np.testing.assert_allclose(kept, expected_hat, rtol=1e-12)
     np.testing.assert_allclose(explicit_hat, 0.25 * expected_hat, rtol=1e-12)
 
