@@ -8,7 +8,12 @@ Two back ends share one interface:
     lifetime of the process, and FFTW's own wisdom accumulates in the process
     too, so a second engine or a second run of the same size plans instantly.
     :func:`export_wisdom` / :func:`import_wisdom` carry wisdom across
-    processes.
+    processes, and a wisdom file (:func:`wisdom_path`) does so by default:
+    a process loads it before its first plan and adds its new plans to it.
+    FFTW_MEASURE picks among algorithms by timing them, and different
+    algorithms round differently; with the shared file every process on a
+    machine uses the same plans, so a run repeated or resumed in another
+    process gives the same numbers to the last bit.
 ``"scipy"``
     :mod:`scipy.fft` (pocketfft) with the same number of worker threads; the
     fallback when pyfftw cannot be imported.
@@ -21,7 +26,11 @@ Both compute the unnormalised forward transform and the normalised inverse
 from __future__ import annotations
 
 import logging
+import os
+import pickle
+import tempfile
 import threading
+from pathlib import Path
 
 import numpy as np
 import scipy.fft
@@ -45,6 +54,54 @@ _plan_lock = threading.Lock()
 # One lock per cached plan: engines of one shape share a plan and its buffers,
 # so filling the input, executing and copying the output must not interleave.
 _run_locks: dict[tuple, threading.Lock] = {}
+
+
+_wisdom_loaded = False
+
+
+def wisdom_path():
+    """The FFTW wisdom file shared by the processes of this machine, or None.
+
+    ``$SPECTRALCELL_FFTW_WISDOM`` names it; ``off`` (or an empty value)
+    disables it. Default: ``$XDG_CACHE_HOME/spectralcell/fftw-wisdom``
+    (``~/.cache/...``).
+    """
+    value = os.environ.get("SPECTRALCELL_FFTW_WISDOM")
+    if value is not None:
+        return None if value.strip().lower() in ("", "off", "none", "0") else Path(value)
+    cache = os.environ.get("XDG_CACHE_HOME") or os.path.join(os.path.expanduser("~"), ".cache")
+    return Path(cache) / "spectralcell" / "fftw-wisdom"
+
+
+def _load_wisdom_file():
+    """Import the wisdom file once per process (before the first plan)."""
+    global _wisdom_loaded
+    if _wisdom_loaded:
+        return
+    _wisdom_loaded = True
+    path = wisdom_path()
+    if path is None or not path.exists():
+        return
+    try:
+        parts = pickle.loads(path.read_bytes())
+        import_wisdom(tuple(parts))
+    except Exception as error:  # a damaged file only costs planning time
+        logger.warning("ignoring FFTW wisdom file %s: %s", path, error)
+
+
+def _save_wisdom_file():
+    """Write this process's wisdom (which includes the file's) atomically."""
+    path = wisdom_path()
+    if path is None:
+        return
+    try:
+        path.parent.mkdir(parents=True, exist_ok=True)
+        handle, temporary = tempfile.mkstemp(prefix=f".{path.name}.", dir=path.parent)
+        with os.fdopen(handle, "wb") as out:
+            pickle.dump(export_wisdom(), out)
+        os.replace(temporary, path)
+    except OSError as error:
+        logger.warning("could not save FFTW wisdom to %s: %s", path, error)
 
 
 def available_backends() -> tuple[str, ...]:
@@ -129,6 +186,7 @@ class FFTEngine:
             with _plan_lock:
                 plan = _plan_cache.get(key)
                 if plan is None:
+                    _load_wisdom_file()
                     real = pyfftw.empty_aligned(self.shape, dtype="float64")
                     spectral = pyfftw.empty_aligned(self.spectral_shape, dtype="complex128")
                     if direction == "forward":
@@ -141,6 +199,7 @@ class FFTEngine:
                                            threads=self.threads)
                     _run_locks[key] = threading.Lock()
                     _plan_cache[key] = plan
+                    _save_wisdom_file()
                     logger.debug("planned %s FFT %s", direction, self.shape)
         return plan, _run_locks[key]
 

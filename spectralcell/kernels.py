@@ -302,6 +302,17 @@ def jacobi_add(jacobi, residual, z, jacobi_residual):
 
 
 @_jit
+def dot(a, b):
+    """Σ a b over all entries, summed in a fixed order (reproducible in any
+    process, unlike a threaded BLAS reduction)."""
+    flat_a, flat_b = a.ravel(), b.ravel()
+    total = 0.0
+    for i in range(flat_a.size):
+        total += flat_a[i] * flat_b[i]
+    return total
+
+
+@_jit
 def add_scaled(target, source, beta):
     """target ← source + β target (in place), real or complex."""
     flat_t, flat_s = target.ravel(), source.ravel()

@@ -114,8 +114,8 @@ class NonFiniteError(FloatingPointError):
 
 
 def _dot(a, b) -> float:
-    """Euclidean inner product of two real arrays of any shape."""
-    return float(np.dot(a.ravel(), b.ravel()))
+    """Euclidean inner product of two real arrays of any shape (fixed order)."""
+    return float(kernels.dot(a, b))
 
 
 class MechanicsScheme:

@@ -380,3 +380,26 @@ def test_planner_efforts_agree(effort):
     engine = FFTEngine((48, 80), backend="pyfftw", planner_effort=effort)
     a = random_field((48, 80), seed=91)
     assert rel_err(engine.forward(a), np.fft.rfft2(a)) < RTOL
+
+
+@needs_pyfftw
+def test_wisdom_file_is_shared_by_processes(tmp_path, monkeypatch):
+    """Plans made in one process are saved to the wisdom file and reused by
+    the next, whose transforms then agree to the last bit."""
+    import subprocess
+    import sys
+
+    wisdom = tmp_path / "wisdom"
+    monkeypatch.setenv("SPECTRALCELL_FFTW_WISDOM", str(wisdom))
+    assert sfft.wisdom_path() == wisdom
+    script = ("import numpy as np, sys; from spectralcell.fft import FFTEngine;"
+              "a = np.random.default_rng(1).standard_normal((3, 60, 84));"
+              "e = FFTEngine((60, 84)); b = e.inverse(e.forward(a) * 1.5);"
+              "np.save(sys.argv[1], b)")
+    for name in ("first.npy", "second.npy"):
+        subprocess.run([sys.executable, "-c", script, str(tmp_path / name)], check=True)
+        assert wisdom.exists()
+    first, second = np.load(tmp_path / "first.npy"), np.load(tmp_path / "second.npy")
+    assert np.array_equal(first, second)
+    monkeypatch.setenv("SPECTRALCELL_FFTW_WISDOM", "off")
+    assert sfft.wisdom_path() is None
