@@ -3,6 +3,14 @@
     spectralcell list [SETUP]
     spectralcell run SETUP [--grid N] [--set NAME=VALUE ...] [--out PATH]
                            [--png PATH | --no-png] [--overwrite] [--no-progress]
+                           [--checkpoint-every SECONDS | --checkpoint-every-steps N]
+                           [--snapshot-every-steps N | --snapshot-every-time SECONDS]
+    spectralcell resume PATH [--t-end SECONDS] [--png PATH | --no-png] [--no-progress]
+                             [the schedule options of run]
+
+``run`` streams its time series and snapshots to PATH while it goes and
+writes a checkpoint PATH.checkpoint on a schedule; ``resume`` continues a
+run that was stopped or killed (or extends a finished one with --t-end).
 
 Errors in the input (unknown set-ups or parameters, bad values) are printed
 without a traceback and exit with status 2.
@@ -73,18 +81,46 @@ def _command_run(args) -> int:
     except (ValueError, TypeError) as error:
         raise UsageError(str(error)) from None
     print(f"running {run!r}", file=sys.stderr)
-    progress = False if args.no_progress else None
-    from .io import write_netcdf
-    from .setups.base import RunFailed
+    checkpoints, snapshots = _schedules(args)
+    return _execute(lambda progress: run.execute(progress=progress, out=out,
+                                                 overwrite=args.overwrite, snapshots=snapshots,
+                                                 checkpoints=checkpoints),
+                    out, png, args)
+
+
+def _schedules(args):
+    """(checkpoints, snapshots) schedules of the command line (None: not given)."""
+    from .streaming import Schedule
 
     try:
-        dataset = run.execute(progress=progress)
+        checkpoints = None
+        if args.checkpoint_every_steps is not None:
+            checkpoints = Schedule(steps=args.checkpoint_every_steps)
+        elif args.checkpoint_every is not None:
+            checkpoints = Schedule(wall=args.checkpoint_every)
+        snapshots = None
+        if args.snapshot_every_steps is not None or args.snapshot_every_time is not None:
+            snapshots = Schedule(steps=args.snapshot_every_steps, time=args.snapshot_every_time)
+    except ValueError as error:
+        raise UsageError(str(error)) from None
+    return checkpoints, snapshots
+
+
+def _execute(call, out, png, args) -> int:
+    """Run ``call(progress)``, report, draw the figure."""
+    from .setups.base import RunFailed
+
+    progress = False if args.no_progress else None
+    try:
+        dataset = call(progress)
     except RunFailed as failure:
-        write_netcdf(failure.dataset, out, overwrite=args.overwrite)
         print(f"spectralcell: error: {failure}\nthe last good state is saved in {out}",
               file=sys.stderr)
         return 1
-    write_netcdf(dataset, out, overwrite=args.overwrite)
+    except KeyboardInterrupt:
+        print(f"\nspectralcell: interrupted; continue with `spectralcell resume {out}`",
+              file=sys.stderr)
+        return 130
     print(f"wrote {out}")
     if png is not None:
         from .plot import save_figure
@@ -96,6 +132,36 @@ def _command_run(args) -> int:
             var = dataset[name]
             print(f"  {name} = {float(var):.6g} {var.attrs.get('units', '')}".rstrip())
     return 0
+
+
+def _command_resume(args) -> int:
+    out = Path(args.path)
+    from .streaming import checkpoint_path
+
+    if not checkpoint_path(out).exists():
+        raise UsageError(f"no checkpoint {checkpoint_path(out)}: nothing to resume")
+    png = None if args.no_png else Path(args.png or out.with_suffix(".png"))
+    if args.t_end is not None and not args.t_end > 0:
+        raise UsageError(f"--t-end = {args.t_end} s must be > 0")
+    print(f"resuming {out}", file=sys.stderr)
+    checkpoints, snapshots = _schedules(args)
+    return _execute(lambda progress: setups.resume(out, t_end=args.t_end, progress=progress,
+                                                   snapshots=snapshots,
+                                                   checkpoints=checkpoints),
+                    out, png, args)
+
+
+def _schedule_options(parser, default_note=""):
+    parser.add_argument("--checkpoint-every", type=float, metavar="SECONDS",
+                        help="write OUT.checkpoint every SECONDS of wall time"
+                             + (default_note or " (default 60)"))
+    parser.add_argument("--checkpoint-every-steps", type=int, metavar="N",
+                        help="write OUT.checkpoint every N steps instead")
+    parser.add_argument("--snapshot-every-steps", type=int, metavar="N",
+                        help="save the fields every N steps (always: first and last state)"
+                             + default_note)
+    parser.add_argument("--snapshot-every-time", type=float, metavar="SECONDS",
+                        help="save the fields every SECONDS of simulated time" + default_note)
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -123,7 +189,19 @@ def build_parser() -> argparse.ArgumentParser:
     run.add_argument("--no-png", action="store_true", help="do not draw the figure")
     run.add_argument("--overwrite", action="store_true", help="replace existing files")
     run.add_argument("--no-progress", action="store_true", help="no progress bar")
+    _schedule_options(run)
     run.set_defaults(handler=_command_run)
+    resume = commands.add_parser("resume", help="continue a stopped or killed run",
+                                 description="Continue a run from PATH.checkpoint; the result "
+                                             "file PATH is cut back to the checkpoint and "
+                                             "completed.")
+    resume.add_argument("path", help="the run's netCDF result file")
+    resume.add_argument("--t-end", type=float, help="new end time, s (extends the run)")
+    resume.add_argument("--png", help="figure path (default: PATH with .png)")
+    resume.add_argument("--no-png", action="store_true", help="do not draw the figure")
+    resume.add_argument("--no-progress", action="store_true", help="no progress bar")
+    _schedule_options(resume, " from now on (default: the run's)")
+    resume.set_defaults(handler=_command_resume)
     return parser
 
 

@@ -81,8 +81,11 @@ def _umask() -> int:
     return mask
 
 
-def write_netcdf(dataset: xr.Dataset, path, overwrite: bool = False) -> Path:
+def write_netcdf(dataset: xr.Dataset, path, overwrite: bool = False,
+                 unlimited_dims=None) -> Path:
     """Write ``dataset`` to ``path`` atomically (temporary file + rename).
+
+    ``unlimited_dims`` (names) stay appendable, as in a streamed result.
 
     Raises FileExistsError when ``path`` exists and ``overwrite`` is False,
     so results are never replaced silently; a failed write leaves any
@@ -100,7 +103,8 @@ def write_netcdf(dataset: xr.Dataset, path, overwrite: bool = False) -> Path:
         encoding = {name: {"zlib": True, "complevel": 4}
                     for name, var in dataset.data_vars.items()
                     if var.dtype.kind == "f" and var.ndim >= 2}
-        dataset.to_netcdf(temporary, engine="netcdf4", format="NETCDF4", encoding=encoding)
+        dataset.to_netcdf(temporary, engine="netcdf4", format="NETCDF4", encoding=encoding,
+                          unlimited_dims=[d for d in (unlimited_dims or ()) if d in dataset.dims])
         os.chmod(temporary, 0o666 & ~_umask())  # mkstemp makes 0600 files
         os.replace(temporary, path)
     except BaseException:

@@ -431,7 +431,8 @@ def _progress_enabled(progress):
 
 
 def integrate(stepper: Stepper, state: State, t_end: float, *, until_equilibrium=False,
-              diagnostics=None, every=1, progress=None, max_steps=None, callback=None):
+              diagnostics=None, every=1, progress=None, max_steps=None, callback=None,
+              output=None, history=None):
     """Advance ``state`` to ``t_end`` (or to equilibrium).
 
     Parameters
@@ -451,7 +452,14 @@ def integrate(stepper: Stepper, state: State, t_end: float, *, until_equilibrium
     progress : bool or None
         tqdm progress bar over simulation time; None: only on a terminal.
     max_steps : int, optional
+        Largest number of steps (counted by ``history``).
     callback : callable(state, info), optional
+    output : spectralcell.streaming.StreamingOutput, optional
+        Streams the records, snapshots and checkpoints to files instead of
+        keeping the records in the History (whose lists then stay empty:
+        memory does not grow with the run).
+    history : History, optional
+        Counters to continue (a resumed run); a new History by default.
 
     Returns
     -------
@@ -460,7 +468,17 @@ def integrate(stepper: Stepper, state: State, t_end: float, *, until_equilibrium
     from tqdm.auto import tqdm
 
     diagnostics = diagnostics or {}
-    history = History()
+    history = History() if history is None else history
+
+    def record(recorded, info):
+        values = {k: f(recorded) for k, f in diagnostics.items()}
+        if output is None:
+            history.record(recorded, info, values)
+        else:
+            output.record(recorded, info, values)
+
+    if output is not None:
+        output.start(state)
     tolerance = stepper.numerics.equilibrium_tolerance
     bar = tqdm(total=float(t_end), initial=float(state.time), unit="s", unit_scale=False,
                disable=not _progress_enabled(progress), leave=False,
@@ -474,22 +492,32 @@ def integrate(stepper: Stepper, state: State, t_end: float, *, until_equilibrium
                 new_state, info = stepper.step(state, dt_limit=remaining)
             except NonFiniteError as error:
                 error.state, error.history = state, history
+                if output is not None:
+                    output.flush()
                 raise
             history.ffts += info.ffts
             history.final_residual = info.residual
             if until_equilibrium and info.residual <= tolerance:
                 history.converged = True
                 if history.steps == 0 or history.steps % every:
-                    history.record(state, info, {k: f(state) for k, f in diagnostics.items()})
+                    record(state, info)
                 break
             state = new_state
             history.steps += 1
             if history.steps % every == 0 or state.time >= t_end * (1 - 1e-12):
-                history.record(state, info, {k: f(state) for k, f in diagnostics.items()})
+                record(state, info)
+            if output is not None:
+                output.after_step(state, history)
             if callback is not None:
                 callback(state, info)
             bar.update(info.dt)
             bar.set_postfix_str(f"dt={info.dt:.2g} res={info.residual:.2g}", refresh=False)
+    except KeyboardInterrupt:
+        if output is not None:  # keep what was computed, resumable from here
+            output.finish(state, history)
+        raise
     finally:
         bar.close()
+    if output is not None:
+        output.finish(state, history)
     return state, history

@@ -8,7 +8,7 @@
 from __future__ import annotations
 
 from . import adhered_disk as _adhered_disk
-from .base import Parameter, Run, RunFailed
+from .base import Parameter, Run, RunFailed, resume
 
 adhered_disk = _adhered_disk.adhered_disk
 
@@ -45,4 +45,5 @@ def from_dataset(dataset) -> Run:
     return get(dataset.attrs["setup"])(**parameters_of(dataset)["setup"])
 
 
-__all__ = ["Run", "RunFailed", "Parameter", "adhered_disk", "names", "get", "parameters", "from_dataset"]
+__all__ = ["Run", "RunFailed", "Parameter", "adhered_disk", "names", "get", "parameters",
+           "from_dataset", "resume"]

@@ -158,7 +158,7 @@ def adhered_disk(**parameters) -> Run:
                title=f"Adhered disk, E_N/E_C = {p['stiffness_ratio']:g}, R_N/R_C = "
                      f"{p['nucleus_radius_ratio']:g}, R_Y/R_C = {p['ring_radius_ratio']:g}, "
                      f"f = {p['f']:g}",
-               diagnostics=series)
+               diagnostics=series, diagnostic_units=DIAGNOSTIC_UNITS)
 
 
 def analytic_solution(parameters: dict, cell_radius: float, nucleus_radius: float) -> AdheredDisk:
@@ -215,9 +215,6 @@ def _postprocess(run: Run, state, history, elapsed) -> xr.Dataset:
     for name, (value, unit, long_name) in scalars.items():
         ds[name] = ((), value, {"units": unit, "long_name": long_name})
     ds = ds.assign(history_variables(history, DIAGNOSTIC_UNITS))
-    parameters = {"setup": p, "cell": model.cell.to_attrs(),
-                  "numerics": run.stepper.numerics.to_attrs(),
-                  "grid": grid.to_dict(), "forces": {f.name: f.to_attrs() for f in model.forces}}
     ds.attrs.update(io.global_attributes(title=run.title, setup=NAME, model=model,
-                                         parameters=parameters))
+                                         parameters=run.parameter_record()))
     return ds

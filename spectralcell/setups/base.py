@@ -6,6 +6,7 @@ import dataclasses
 import logging
 import time as _time
 from dataclasses import dataclass
+from pathlib import Path
 from typing import Any, Callable
 
 import numpy as np
@@ -102,6 +103,8 @@ class Run:
     postprocess: Callable
     title: str
     diagnostics: dict = dataclasses.field(default_factory=dict)
+    #: ``{name: (units, long_name)}`` of the ``diagnostics``
+    diagnostic_units: dict = dataclasses.field(default_factory=dict)
 
     def __repr__(self):
         changed = ", ".join(f"{k}={v!r}" for k, v in self.parameters.items())
@@ -110,32 +113,181 @@ class Run:
                 f"{self.stepper.scheme.name} dt ≤ {self.stepper.numerics.dt:g} s, "
                 f"t_end = {self.t_end:g} s; {changed})")
 
-    def execute(self, progress=None):
-        """Integrate and post-process; returns the result dataset."""
+    def parameter_record(self) -> dict:
+        """Every parameter of the run (the ``parameters`` attribute of results)."""
+        model, numerics = self.model, self.stepper.numerics
+        return {"setup": self.parameters, "cell": model.cell.to_attrs(),
+                "numerics": numerics.to_attrs(), "grid": model.grid.to_dict(),
+                "forces": {f.name: f.to_attrs() for f in model.forces}}
+
+    def execute(self, progress=None, *, out=None, overwrite=False, snapshots=None,
+                checkpoints=None, flush=None):
+        """Integrate and post-process; returns the result dataset.
+
+        Parameters
+        ----------
+        progress : bool or None
+            tqdm progress bar (None: only on a terminal).
+        out : path, optional
+            Stream the run to this netCDF file as it goes (time series and
+            snapshots, see :mod:`spectralcell.streaming`); at the end it is
+            replaced by the full dataset. Refuses to replace an existing file
+            unless ``overwrite``.
+        snapshots, checkpoints, flush : Schedule, optional
+            With ``out``: when to save the fields (besides the initial and
+            the final state), when to write the checkpoint ``out.checkpoint``
+            (default: every 60 s of wall time) and when to append buffered
+            records (default: every 10 s of wall time).
+        """
+        from ..streaming import Schedule
+
+        if out is None:
+            return self._integrate_and_postprocess(progress, None, None)
+        checkpoints = Schedule(wall=60.0) if checkpoints is None else checkpoints
+        flush = Schedule(wall=10.0) if flush is None else flush
+        settings = {"t_end": self.t_end, "until_equilibrium": self.until_equilibrium,
+                    "snapshots": None if snapshots is None else snapshots.to_dict(),
+                    "checkpoints": checkpoints.to_dict(), "flush": flush.to_dict()}
+        output = self._output(Path(out), settings, create=True, overwrite=overwrite)
+        return self._integrate_and_postprocess(progress, output, None)
+
+    def resume(self, out, progress=None, *, snapshots=None, checkpoints=None, flush=None):
+        """Continue a run streamed to ``out`` from its checkpoint (see
+        :func:`resume`, which also rebuilds the Run). Schedules given here
+        replace those of the checkpoint from now on."""
+        from ..stepping import History
+        from ..streaming import checkpoint_path, read_checkpoint
+
+        out = Path(out)
+        state, counters, settings, counts, series = read_checkpoint(checkpoint_path(out))
+        settings = {**settings, "t_end": self.t_end}
+        for name, schedule in (("snapshots", snapshots), ("checkpoints", checkpoints),
+                               ("flush", flush)):
+            if schedule is not None:
+                settings[name] = schedule.to_dict()
+        stream = self._stream_template(settings)
+        from ..streaming import ResultStream
+
+        ResultStream(out).truncate(*counts, fallback_series=series, template=stream)
+        history = History(steps=counters["steps"], ffts=counters["ffts"],
+                          converged=bool(counters["converged"]),
+                          final_residual=counters["final_residual"])
+        self.state = state
+        output = self._output(out, settings, create=False)
+        return self._integrate_and_postprocess(progress, output, history)
+
+    # -- internals -----------------------------------------------------------------
+    def _stream_template(self, settings) -> dict:
+        from .. import io
+        from ..streaming import STEP_SERIES
+
+        model = self.model
+        grid, dims = model.grid, model.geometry.dims
+        coords = {dims[0]: (grid.y, {"units": "µm", "long_name": dims[0]}),
+                  dims[1]: (grid.x, {"units": "µm", "long_name": dims[1]})}
+        fields = dict(io.FIELD_LONG_NAMES)
+        for name in model.geometry.displacement_names:
+            fields[name] = (f"displacement {name}", "µm")
+        series = {**STEP_SERIES, **{name: self.diagnostic_units[name]
+                                    for name in self.diagnostics}}
+        attrs = io.global_attributes(title=self.title, setup=self.setup, model=model,
+                                     parameters=self.parameter_record())
+        return {"coords": coords, "field_names": fields, "series": series, "attrs": attrs}
+
+    def _output(self, out, settings, *, create, overwrite=False):
+        from ..streaming import ResultStream, Schedule, StreamingOutput
+
+        template = self._stream_template(settings)
+        stream = ResultStream.create(out, overwrite=overwrite, **template) if create \
+            else ResultStream(out)
+        settings = {**settings, "setup": self.setup, "parameters": self.parameters}
+
+        def schedule(entry):
+            return None if entry is None else Schedule(**entry)
+
+        return StreamingOutput(stream, field_names=template["field_names"],
+                               flush=schedule(settings["flush"]),
+                               snapshots=schedule(settings["snapshots"]),
+                               checkpoints=schedule(settings["checkpoints"]),
+                               run_settings=settings,
+                               displacement_names=self.model.geometry.displacement_names)
+
+    def _integrate_and_postprocess(self, progress, output, history):
         from ..stepping import NonFiniteError, integrate
 
         start = _time.perf_counter()
         try:
             state, history = integrate(self.stepper, self.state, self.t_end,
                                        until_equilibrium=self.until_equilibrium,
-                                       diagnostics=self.diagnostics, progress=progress)
+                                       diagnostics=self.diagnostics, progress=progress,
+                                       output=output, history=history)
         except NonFiniteError as error:
             self.final_state, self.history = error.state, error.history
-            dataset = self.postprocess(self, error.state, error.history,
-                                       _time.perf_counter() - start)
+            dataset = self._finish(output, error.state, error.history,
+                                   _time.perf_counter() - start)
             dataset.attrs["status"] = f"failed: {error}"
+            if output is not None:
+                _write_final(dataset, output.stream.path)
             raise RunFailed(str(error), dataset) from error
         elapsed = _time.perf_counter() - start
         if self.until_equilibrium and not history.converged:
             logger.warning("%s: no equilibrium within t_end = %g s (residual %.3g > %.3g)",
-                           self.setup, self.t_end, history.residual[-1] if history.residual
-                           else float("nan"), self.stepper.numerics.equilibrium_tolerance)
+                           self.setup, self.t_end, history.final_residual,
+                           self.stepper.numerics.equilibrium_tolerance)
         self.final_state = state
         self.history = history
-        dataset = self.postprocess(self, state, history, elapsed)
+        dataset = self._finish(output, state, history, elapsed)
         dataset.attrs["status"] = "completed" if (history.converged or not self.until_equilibrium) \
             else "stopped at t_end before equilibrium"
+        if output is not None:
+            _write_final(dataset, output.stream.path)
         return dataset
+
+    def _finish(self, output, state, history, elapsed):
+        """The set-up's dataset; with a stream, its time series and snapshots
+        are read back from the file (the History holds none)."""
+        if output is None:
+            return self.postprocess(self, state, history, elapsed)
+        series = output.stream.series(output.records)
+        full = dataclasses.replace(history)
+        full.time = list(series.pop("time"))
+        for name, attribute in (("dt", "dt"), ("equilibrium_residual", "residual"),
+                                ("phase_change", "phase_change"), ("cg_iterations", "iterations"),
+                                ("rejected_steps", "rejected")):
+            setattr(full, attribute, list(series.pop(name)))
+        full.diagnostics = {name: list(values) for name, values in series.items()}
+        dataset = self.postprocess(self, state, full, elapsed)
+        for name, variable in output.stream.snapshots().items():
+            dataset[name] = variable
+        return dataset.set_coords("snapshot_time")
+
+
+def _write_final(dataset, path):
+    from ..io import write_netcdf
+
+    write_netcdf(dataset, path, overwrite=True, unlimited_dims=("time", "snapshot"))
+
+
+def resume(out, *, t_end=None, progress=None, snapshots=None, checkpoints=None, flush=None):
+    """Continue the run streamed to ``out`` from its checkpoint ``out.checkpoint``.
+
+    The run is rebuilt from the parameters in the checkpoint. ``t_end``
+    (s) extends (or shortens) the run; by default the original one.
+    ``snapshots``, ``checkpoints``, ``flush`` (:class:`~spectralcell.streaming.Schedule`)
+    replace the run's schedules from the checkpoint on. Returns the result
+    dataset, which is also written to ``out``.
+    """
+    from . import get
+    from ..streaming import checkpoint_path, read_checkpoint
+
+    _, _, settings, _, _ = read_checkpoint(checkpoint_path(out))
+    run = get(settings["setup"])(**settings["parameters"])
+    if t_end is not None:
+        run.t_end = check_number("t_end", t_end, "s", 0.0, None, low_open=True)
+    else:
+        run.t_end = settings["t_end"]
+    return run.resume(out, progress=progress, snapshots=snapshots, checkpoints=checkpoints,
+                      flush=flush)
 
 
 class RunFailed(RuntimeError):
