@@ -43,3 +43,46 @@ def spots(grid, centers, radius, width):
 def edge_width(interface_width, diffusion, cell_diffusion):
     """Width of a static field's edge: w·sqrt(D/D_ρ) (MODEL.md)."""
     return interface_width * np.sqrt(diffusion / cell_diffusion)
+
+
+def polygon_signed_distance(grid, vertices):
+    """Signed distance to a convex polygon (µm, positive inside).
+
+    ``vertices``: (x, y) corners in counter-clockwise order. Exact: the
+    distance to the nearest edge segment, signed by the half-plane test.
+    """
+    xx, yy = grid.coordinates
+    corners = np.asarray(vertices, dtype=float)
+    if corners.ndim != 2 or corners.shape[1] != 2 or len(corners) < 3:
+        raise ValueError(f"vertices must be at least three (x, y) pairs, got shape "
+                         f"{corners.shape}")
+    distance = np.full(xx.shape, np.inf)
+    inside = np.ones(xx.shape, dtype=bool)
+    for (x0, y0), (x1, y1) in zip(corners, np.roll(corners, -1, axis=0)):
+        ex, ey = x1 - x0, y1 - y0
+        length_sq = ex * ex + ey * ey
+        t = np.clip(((xx - x0) * ex + (yy - y0) * ey) / length_sq, 0.0, 1.0)
+        distance = np.minimum(distance, np.hypot(xx - x0 - t * ex, yy - y0 - t * ey))
+        inside &= (ex * (yy - y0) - ey * (xx - x0)) >= 0.0  # left of a CCW edge
+    return np.where(inside, distance, -distance)
+
+
+def polygon(grid, vertices, width):
+    """A convex polygon (counter-clockwise ``vertices``, µm) with a tanh edge."""
+    return tanh_profile(polygon_signed_distance(grid, vertices), width)
+
+
+def regular_polygon_vertices(sides, circumradius, center=(0.0, 0.0), angle=0.0):
+    """Corners of a regular polygon, counter-clockwise, the first at ``angle``
+    (rad) from +x; for a hexagon the edge length equals the circumradius."""
+    angles = angle + 2 * np.pi * np.arange(sides) / sides
+    return np.column_stack([center[0] + circumradius * np.cos(angles),
+                            center[1] + circumradius * np.sin(angles)])
+
+
+def rectangle_vertices(width, height, center=(0.0, 0.0)):
+    """Corners of an axis-aligned rectangle (µm), counter-clockwise."""
+    x0, y0 = center
+    hw, hh = width / 2, height / 2
+    return np.array([(x0 - hw, y0 - hh), (x0 + hw, y0 - hh), (x0 + hw, y0 + hh),
+                     (x0 - hw, y0 + hh)])

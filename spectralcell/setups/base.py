@@ -105,6 +105,9 @@ class Run:
     diagnostics: dict = dataclasses.field(default_factory=dict)
     #: ``{name: (units, long_name)}`` of the ``diagnostics``
     diagnostic_units: dict = dataclasses.field(default_factory=dict)
+    #: the loading programme (:class:`~spectralcell.protocols.Stage` s); empty:
+    #: one stage to ``t_end`` (or equilibrium)
+    stages: tuple = ()
 
     def __repr__(self):
         changed = ", ".join(f"{k}={v!r}" for k, v in self.parameters.items())
@@ -147,7 +150,8 @@ class Run:
         flush = Schedule(wall=10.0) if flush is None else flush
         settings = {"t_end": self.t_end, "until_equilibrium": self.until_equilibrium,
                     "snapshots": None if snapshots is None else snapshots.to_dict(),
-                    "checkpoints": checkpoints.to_dict(), "flush": flush.to_dict()}
+                    "checkpoints": checkpoints.to_dict(), "flush": flush.to_dict(),
+                    "stage": 0, "stage_starts": []}
         output = self._output(Path(out), settings, create=True, overwrite=overwrite)
         return self._integrate_and_postprocess(progress, output, None)
 
@@ -174,7 +178,9 @@ class Run:
                           final_residual=counters["final_residual"])
         self.state = state
         output = self._output(out, settings, create=False)
-        return self._integrate_and_postprocess(progress, output, history)
+        return self._integrate_and_postprocess(progress, output, history,
+                                               stage=settings.get("stage", 0),
+                                               stage_starts=settings.get("stage_starts", []))
 
     # -- internals -----------------------------------------------------------------
     def _stream_template(self, settings) -> dict:
@@ -190,6 +196,8 @@ class Run:
             fields[name] = (f"displacement {name}", "µm")
         series = {**STEP_SERIES, **{name: self.diagnostic_units[name]
                                     for name in self.diagnostics}}
+        if self.stages:
+            series["stage"] = ("1", "index of the protocol stage (0 = first)")
         attrs = io.global_attributes(title=self.title, setup=self.setup, model=model,
                                      parameters=self.parameter_record())
         return {"coords": coords, "field_names": fields, "series": series, "attrs": attrs}
@@ -212,15 +220,47 @@ class Run:
                                run_settings=settings,
                                displacement_names=self.model.geometry.displacement_names)
 
-    def _integrate_and_postprocess(self, progress, output, history):
-        from ..stepping import NonFiniteError, integrate
+    def stage_list(self) -> tuple:
+        """The stages of the run (one to ``t_end`` when none were given)."""
+        from ..protocols import Stage
 
+        if self.stages:
+            return tuple(self.stages)
+        return (Stage("run", self.t_end, self.until_equilibrium),)
+
+    def _integrate_and_postprocess(self, progress, output, history, stage=0, stage_starts=()):
+        from ..stepping import History, NonFiniteError, integrate
+
+        stages = self.stage_list()
+        self.stage_starts = list(stage_starts)
+        # a resumed run: the changes of the stages already begun, made again
+        for begun in stages[:len(self.stage_starts)]:
+            for change in begun.changes:
+                change.apply(self.model)
+        diagnostics = dict(self.diagnostics)
+        if self.stages:
+            diagnostics["stage"] = lambda _state: float(self.current_stage)
+        history = History() if history is None else history
+        state = self.state
         start = _time.perf_counter()
         try:
-            state, history = integrate(self.stepper, self.state, self.t_end,
-                                       until_equilibrium=self.until_equilibrium,
-                                       diagnostics=self.diagnostics, progress=progress,
-                                       output=output, history=history)
+            for index in range(stage, len(stages)):
+                current = stages[index]
+                self.current_stage = index
+                if index >= len(self.stage_starts):  # the stage begins now
+                    for change in current.changes:
+                        change.apply(self.model)
+                    self.stage_starts.append(state.time)
+                    history.converged = False
+                    if output is not None:
+                        output.run_settings.update(stage=index, stage_starts=self.stage_starts)
+                end = self.stage_starts[index] + current.duration
+                if index == len(stages) - 1 and not self.stages:
+                    end = self.t_end
+                state, history = integrate(self.stepper, state, end,
+                                           until_equilibrium=current.until_equilibrium,
+                                           diagnostics=diagnostics, progress=progress,
+                                           output=output, history=history)
         except NonFiniteError as error:
             self.final_state, self.history = error.state, error.history
             dataset = self._finish(output, error.state, error.history,
@@ -230,14 +270,15 @@ class Run:
                 _write_final(dataset, output.stream.path)
             raise RunFailed(str(error), dataset) from error
         elapsed = _time.perf_counter() - start
-        if self.until_equilibrium and not history.converged:
-            logger.warning("%s: no equilibrium within t_end = %g s (residual %.3g > %.3g)",
-                           self.setup, self.t_end, history.final_residual,
+        last = stages[-1]
+        if last.until_equilibrium and not history.converged:
+            logger.warning("%s: no equilibrium within the stage %r (residual %.3g > %.3g)",
+                           self.setup, last.name, history.final_residual,
                            self.stepper.numerics.equilibrium_tolerance)
         self.final_state = state
         self.history = history
         dataset = self._finish(output, state, history, elapsed)
-        dataset.attrs["status"] = "completed" if (history.converged or not self.until_equilibrium) \
+        dataset.attrs["status"] = "completed" if (history.converged or not last.until_equilibrium) \
             else "stopped at t_end before equilibrium"
         if output is not None:
             _write_final(dataset, output.stream.path)

@@ -1,0 +1,38 @@
+"""Initial and static fields: signed distances and areas against geometry."""
+
+import numpy as np
+import pytest
+
+from spectralcell import shapes
+from spectralcell.grid import Grid
+
+
+def test_polygon_signed_distance_of_a_square():
+    grid = Grid((80, 100), (20.0, 25.0))
+    d = shapes.polygon_signed_distance(grid, shapes.rectangle_vertices(10.0, 6.0))
+    xx, yy = grid.coordinates
+    inside = (np.abs(xx) < 5) & (np.abs(yy) < 3)
+    expected_inside = np.minimum(5 - np.abs(xx), 3 - np.abs(yy))
+    np.testing.assert_allclose(d[inside], expected_inside[inside], atol=1e-12)
+    # outside a corner: the distance to the corner point
+    corner = (xx > 5) & (yy > 3)
+    np.testing.assert_allclose(d[corner], -np.hypot(xx - 5, yy - 3)[corner], atol=1e-12)
+    beside = (xx > 5) & (np.abs(yy) < 3)
+    np.testing.assert_allclose(d[beside], -(xx - 5)[beside], atol=1e-12)
+
+
+def test_hexagon_area_and_edges():
+    grid = Grid((256, 256), (50.0, 50.0))
+    corners = shapes.regular_polygon_vertices(6, 17.5)
+    edges = np.hypot(*np.diff(np.vstack([corners, corners[:1]]), axis=0).T)
+    np.testing.assert_allclose(edges, 17.5)  # edge = circumradius for a hexagon
+    assert corners[0] == pytest.approx([17.5, 0.0])
+    field = shapes.polygon(grid, corners, 0.5)
+    area = field.sum() * grid.spacing ** 2
+    assert area == pytest.approx(1.5 * np.sqrt(3) * 17.5 ** 2, rel=2e-3)
+
+
+def test_polygon_rejects_bad_vertices():
+    grid = Grid((16, 16), (4.0, 4.0))
+    with pytest.raises(ValueError, match="three"):
+        shapes.polygon(grid, [(0, 0), (1, 0)], 0.5)
