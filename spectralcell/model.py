@@ -313,10 +313,19 @@ class Model:
 
     # -- diagnostics on the model ------------------------------------------
     def stress_trace(self, rho, psi, displacement):
-        """tr Σ (in-plane trace, incl. the active part), nN/µm in plane stress."""
-        fields = self.fields(rho, psi)
-        mechanics = self.mechanics(fields)
-        strain = self.fft.inverse(self.geometry.strain(self.fft.forward(displacement), self.grid),
-                                  overwrite_input=True)
-        stress = self.stress(strain, mechanics)
-        return stress[0] + stress[1]
+        """tr Σ (in-plane trace, incl. the active part), nN/µm in plane stress.
+
+        σ_xx + σ_yy = 2(μ + λ) ∇·u + 2 s for the isotropic σ = 2με + λ tr ε 1 + s 1:
+        three FFTs (û and ∇·u), cheap enough for a diagnostic of every step.
+        """
+        shape = self.grid.shape
+        (lam_c, mu_c), (lam_n, mu_n) = self.lame_cytoplasm, self.lame_nucleus
+        h_rho, h_psi, mu, lam, active = (np.empty(shape) for _ in range(5))
+        kernels.mechanics_coefficients(np.ascontiguousarray(rho), np.ascontiguousarray(psi),
+                                       lam_c, mu_c, lam_n, mu_n, self.cell.nucleus_contraction,
+                                       self.active_stress_scale, h_rho, h_psi, mu, lam, active)
+        u_hat = self.fft.forward(displacement)
+        divergence = self.fft.inverse(1j * self.grid.kx_derivative * u_hat[0]
+                                      + 1j * self.grid.ky_derivative * u_hat[1],
+                                      overwrite_input=True)
+        return 2.0 * (mu + lam) * divergence + 2.0 * active

@@ -114,3 +114,15 @@ def test_shapes():
     blobs = shapes.spots(grid, [(-8.0, 0.0), (8.0, 0.0)], 2.0, 0.3)
     assert blobs[32, 15] > 0.99 or blobs[31, 15] > 0.99
     assert shapes.edge_width(0.5, 0.25, 1.25) == pytest.approx(0.5 * np.sqrt(0.2))
+
+
+def test_stress_trace_equals_trace_of_the_stress(setting):
+    """The cheap tr Σ = 2(μ + λ)∇·u + 2s equals σ_xx + σ_yy of the full stress."""
+    model, fields, u, _ = setting
+    grid = model.grid
+    mechanics = model.mechanics(fields)
+    strain = np.fft.irfft2(operators.symmetric_gradient(np.fft.rfft2(u), grid), s=grid.shape)
+    stress = model.stress(strain, mechanics)
+    expected = stress[0] + stress[1]
+    np.testing.assert_allclose(model.stress_trace(fields.rho, fields.psi, u), expected,
+                               atol=1e-10 * np.abs(expected).max())

@@ -125,21 +125,38 @@ RUN_ARGUMENTS = ["run", "adhered-disk", "--grid", "64", "--no-png", "--no-progre
                  "--checkpoint-every-steps", "7", "--snapshot-every-steps", "50"]
 
 
-def test_killed_and_resumed_run_equals_uninterrupted_run(tmp_path):
-    """SIGKILL at a random moment, then `spectralcell resume`: the final
-    fields equal those of an uninterrupted run to the last bit, and the
-    time series has no gaps and no duplicates."""
+FAILURE_ARGUMENTS = ["run", "adhesion-failure", "--grid", "64", "--no-png", "--no-progress",
+                     "--set", "domain_size=28", "--set", "hexagon_edge=8",
+                     "--set", "nucleus_radius=3", "--set", "interface_width=1",
+                     "--set", "dt=0.002", "--set", "equilibrium_tolerance=3e-4",
+                     "--checkpoint-every-steps", "9", "--snapshot-every-steps", "40"]
+
+
+def _stage_of(checkpoint):
+    try:
+        return read_checkpoint(checkpoint)[2].get("stage", 0)
+    except (OSError, ValueError, KeyError, RuntimeError):
+        return -1
+
+
+@pytest.mark.parametrize("arguments,stage", [(RUN_ARGUMENTS, 0), (FAILURE_ARGUMENTS, 1)],
+                         ids=["adhered-disk", "adhesion-failure-after-removal"])
+def test_killed_and_resumed_run_equals_uninterrupted_run(tmp_path, arguments, stage):
+    """SIGKILL at a random moment (for the adhesion failure: after the spot
+    was removed), then `spectralcell resume`: the final fields equal those
+    of an uninterrupted run to the last bit, and the time series has no
+    gaps and no duplicates."""
     env = dict(os.environ, SPECTRALCELL_FFTW_WISDOM=str(tmp_path / "wisdom"))
     reference = tmp_path / "reference.nc"
-    subprocess.run(_command(*RUN_ARGUMENTS, "--out", str(reference)), env=env, check=True,
+    subprocess.run(_command(*arguments, "--out", str(reference)), env=env, check=True,
                    capture_output=True)
     killed = tmp_path / "killed.nc"
-    process = subprocess.Popen(_command(*RUN_ARGUMENTS, "--out", str(killed)), env=env,
+    process = subprocess.Popen(_command(*arguments, "--out", str(killed)), env=env,
                                stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
     deadline = time.monotonic() + 120
-    while not checkpoint_path(killed).exists() and time.monotonic() < deadline:
+    while _stage_of(checkpoint_path(killed)) < stage and time.monotonic() < deadline:
         time.sleep(0.01)
-    time.sleep(np.random.default_rng(11).uniform(0.05, 0.6))
+    time.sleep(np.random.default_rng(11).uniform(0.05, 0.4))
     assert process.poll() is None, "the run finished before it could be killed"
     os.kill(process.pid, signal.SIGKILL)
     process.wait()
@@ -154,11 +171,16 @@ def test_killed_and_resumed_run_equals_uninterrupted_run(tmp_path):
         times = b.time.values
         assert np.array_equal(a.time.values, times)
         assert np.all(np.diff(times) > 0)  # no duplicates, in order
-        for name in ("dt", "edge_radius", "cell_volume", "equilibrium_residual"):
+        series = [name for name, var in a.data_vars.items() if var.dims == ("time",)]
+        assert "dt" in series and "equilibrium_residual" in series
+        for name in series:
             assert np.array_equal(a[name].values, b[name].values), name
         assert np.array_equal(a.snapshot_time.values, b.snapshot_time.values)
         assert np.array_equal(a.rho_snapshot.values, b.rho_snapshot.values)
         assert int(a.steps) == int(b.steps)
+        for name in ("relaxation_time", "removal_time"):
+            if name in a:
+                assert float(a[name]) == float(b[name])
 
 
 def test_resume_extends_a_finished_run(tmp_path):

@@ -8,14 +8,19 @@
 from __future__ import annotations
 
 from . import adhered_disk as _adhered_disk
+from . import adhesion_failure as _adhesion_failure
 from .base import Parameter, Run, RunFailed, resume
 
 adhered_disk = _adhered_disk.adhered_disk
+adhesion_failure = _adhesion_failure.adhesion_failure
 
 REGISTRY = {
     _adhered_disk.NAME: (_adhered_disk.adhered_disk, _adhered_disk.PARAMETERS,
                          "MODEL.md set-up 1: adhered contracting disk with a nucleus vs the "
                          "analytic Bessel solution"),
+    _adhesion_failure.NAME: (_adhesion_failure.adhesion_failure, _adhesion_failure.PARAMETERS,
+                             "MODEL.md set-up 3: hexagon on six adhesion spots; one spot "
+                             "fails, Kelvin–Voigt relaxation"),
 }
 
 
@@ -45,5 +50,6 @@ def from_dataset(dataset) -> Run:
     return get(dataset.attrs["setup"])(**parameters_of(dataset)["setup"])
 
 
-__all__ = ["Run", "RunFailed", "Parameter", "adhered_disk", "names", "get", "parameters",
+__all__ = ["Run", "RunFailed", "Parameter", "adhered_disk", "adhesion_failure", "names", "get",
+           "parameters",
            "from_dataset", "resume"]

@@ -1,0 +1,211 @@
+"""Set-up 3 of MODEL.md: failure of a focal adhesion.
+
+A regular hexagon (edge 17.5 µm) with a nucleus (R_N = 6.65 µm,
+V_N/V_C ≈ 0.17) adheres only through six spots (radius 1.25 µm,
+Y0 = 16 nN/µm³) centred on its corners. It contracts (σ0/E_C = 0.4) to
+mechanical equilibrium; then the right-most spot is removed (a
+:class:`~spectralcell.protocols.ReplaceAdhesion` at the start of the second
+stage, t = 0 of the relaxation) and the cell relaxes to a new equilibrium.
+The cell-averaged displacement ⟨|u|⟩ = ∫ρ|u| dΩ/∫ρ dΩ, relative to its
+value at the removal, is fitted to the Kelvin–Voigt law
+u_max[1 − exp(−t/τ_R)] (:func:`spectralcell.fits.fit_kelvin_voigt`).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import xarray as xr
+
+from .. import diagnostics, io, shapes
+from ..fits import fit_kelvin_voigt
+from ..forces import ElasticFoundation
+from ..geometry import PlaneStress
+from ..grid import Grid
+from ..model import Model
+from ..params import SCHEMES, Cell, Material, Numerics
+from ..protocols import ReplaceAdhesion, Stage
+from ..stepping import Stepper
+from .base import Parameter, Run, history_variables, resolve_parameters
+
+NAME = "adhesion-failure"
+
+PARAMETERS = {p.name: p for p in (
+    Parameter("friction", 0.004, "nN·s/µm³", 0.0, None, low_open=True, doc="ξ"),
+    Parameter("stiffness_ratio", 10.0, "1", 0.0, None, low_open=True, doc="E_N/E_C"),
+    Parameter("grid", 256, "1", 16, 8192, integer=True,
+              doc="grid points per side (MODEL.md: 512)"),
+    Parameter("dt", 0.01, "s", 0.0, 10.0, low_open=True,
+              doc="largest time step (adaptive steps are shorter in fast transients)"),
+    Parameter("active_stress", 0.4, "kPa", 0.0, None, doc="σ0 (MODEL.md: σ0/E_C = 0.4)"),
+    Parameter("interface_width", 0.5, "µm", 0.0, None, low_open=True, doc="w"),
+    Parameter("hexagon_edge", 17.5, "µm", 0.0, None, low_open=True,
+              doc="edge (= circumradius) of the hexagon"),
+    Parameter("nucleus_radius", 6.65, "µm", 0.0, None, low_open=True, doc="R_N"),
+    Parameter("spot_radius", 1.25, "µm", 0.0, None, low_open=True,
+              doc="radius of the adhesion spots at the corners"),
+    Parameter("spot_adhesion", 16.0, "nN/µm³", 0.0, None, low_open=True, doc="Y0 of the spots"),
+    Parameter("domain_size", 50.0, "µm", 0.0, None, low_open=True, doc="side of the domain"),
+    Parameter("cytoplasm_modulus", 1.0, "kPa", 0.0, None, low_open=True, doc="E_C"),
+    Parameter("poisson_ratio", 0.5, "1", -1.0, 0.5, low_open=True, doc="ν_C = ν_N"),
+    Parameter("suppression", 0.014, "nN·s/µm³", 0.0, None, doc="γ"),
+    Parameter("contraction_time", 20.0, "s", 0.0, None, low_open=True,
+              doc="longest time of the contraction stage (it ends at equilibrium)"),
+    Parameter("relaxation_time", 20.0, "s", 0.0, None, low_open=True,
+              doc="longest time of the relaxation after the removal (ends at equilibrium)"),
+    Parameter("scheme", "implicit-pcg", choices=SCHEMES, doc="mechanics scheme"),
+    Parameter("equilibrium_tolerance", 1e-3, "1", 0.0, 1.0, low_open=True,
+              doc="relative force residual that ends each stage"),
+    Parameter("max_phase_change", 0.02, "1", 0.0, 0.5, low_open=True,
+              doc="adaptive-step bound on the advective phase-field change"),
+    Parameter("adaptive", 1, "1", 0, 1, integer=True,
+              doc="1: shorten steps in fast transients; 0: fixed dt"),
+    Parameter("fft_backend", "auto", choices=("auto", "pyfftw", "scipy"), doc="FFT library"),
+    Parameter("fft_threads", 1, "1", 1, 256, integer=True, doc="threads per FFT"),
+)}
+
+DIAGNOSTIC_UNITS = {
+    "mean_displacement": ("µm", "cell-averaged displacement ⟨|u|⟩ = ∫ρ|u| dΩ/∫ρ dΩ"),
+    "nucleus_mean_stress": ("nN/µm", "nucleus-averaged mean stress ∫ψ ½tr Σ dΩ/∫ψ dΩ"),
+    "cell_volume": ("µm²", "cell area ∫ρ dΩ"),
+    "stage": ("1", "protocol stage: 0 contraction, 1 relaxation after the removal"),
+}
+
+
+def spot_centers(edge):
+    """The corners of the hexagon, the first (index 0) the right-most."""
+    return [tuple(c) for c in shapes.regular_polygon_vertices(6, edge)]
+
+
+def adhesion_failure(**parameters) -> Run:
+    """Build the adhesion-failure run (MODEL.md set-up 3).
+
+    Parameters
+    ----------
+    **parameters
+        Any of ``PARAMETERS`` (``spectralcell list adhesion-failure``):
+        ``friction`` (ξ), ``stiffness_ratio`` (E_N/E_C), ``grid``, ``dt``, ...
+
+    Raises
+    ------
+    ValueError
+        For unknown names or out-of-range values, an interface width under
+        two grid spacings, a hexagon that does not fit the domain, or a
+        nucleus that is not inside the hexagon.
+    """
+    p = resolve_parameters(NAME, PARAMETERS, parameters)
+    grid = Grid.square(p["grid"], p["domain_size"])
+    width = p["interface_width"]
+    if width < 2 * grid.spacing:
+        raise ValueError(
+            f"interface_width = {width} µm is below two grid spacings (2Δx = "
+            f"{2 * grid.spacing:.4g} µm at grid = {p['grid']} over {p['domain_size']} µm): "
+            f"use interface_width >= {2 * grid.spacing:.4g} µm or grid >= "
+            f"{int(np.ceil(2 * p['domain_size'] / width / 2) * 2)}")
+    edge = p["hexagon_edge"]
+    margin = 4 * width + p["spot_radius"]
+    if edge + margin > p["domain_size"] / 2:
+        raise ValueError(f"hexagon_edge = {edge} µm does not fit the domain_size = "
+                         f"{p['domain_size']} µm with a margin of {margin:g} µm (4w + spot "
+                         f"radius): need hexagon_edge <= {p['domain_size'] / 2 - margin:g} µm")
+    inradius = edge * np.sqrt(3) / 2
+    if p["nucleus_radius"] + 2 * width > inradius:
+        raise ValueError(f"nucleus_radius = {p['nucleus_radius']} µm: the nucleus must lie "
+                         f"inside the hexagon (inradius {inradius:.4g} µm) by 2w, "
+                         f"nucleus_radius <= {inradius - 2 * width:.4g} µm")
+    cell = Cell(cytoplasm=Material(p["cytoplasm_modulus"], p["poisson_ratio"]),
+                nucleus=Material(p["cytoplasm_modulus"] * p["stiffness_ratio"],
+                                 p["poisson_ratio"]),
+                active_stress=p["active_stress"], friction=p["friction"],
+                suppression=p["suppression"], interface_width=width)
+    numerics = Numerics(dt=p["dt"], scheme=p["scheme"],
+                        equilibrium_tolerance=p["equilibrium_tolerance"],
+                        max_phase_change=p["max_phase_change"], adaptive=p["adaptive"],
+                        fft_backend=p["fft_backend"], fft_threads=p["fft_threads"])
+    adhesion_width = shapes.edge_width(width, 0.25, cell.diffusion)
+    centers = spot_centers(edge)
+
+    def adhesion_of(spot_list):
+        return p["spot_adhesion"] * shapes.spots(grid, spot_list, p["spot_radius"],
+                                                 adhesion_width)
+
+    adhesion = ElasticFoundation(adhesion_of(centers), {"spots": len(centers),
+                                                        "spot_radius": p["spot_radius"],
+                                                        "adhesion_edge_width": adhesion_width})
+    geometry = PlaneStress()
+    model = Model(grid, cell, geometry, [adhesion], numerics)
+    stepper = Stepper(model, numerics)
+    vertices = shapes.regular_polygon_vertices(6, edge)
+    state = stepper.initial_state(shapes.polygon(grid, vertices, width),
+                                  shapes.disk(grid, p["nucleus_radius"], width))
+    removal = ReplaceAdhesion(adhesion_of(centers[1:]), {
+        "spots": len(centers) - 1, "removed_spot": list(centers[0]),
+        "spot_radius": p["spot_radius"], "adhesion_edge_width": adhesion_width})
+    stages = (Stage("contraction", p["contraction_time"]),
+              Stage("relaxation", p["relaxation_time"], changes=(removal,)))
+
+    def nucleus_mean_stress(s):
+        trace = model.stress_trace(s.rho, s.psi, s.displacement)
+        return float(np.sum(s.psi * 0.5 * trace) / np.sum(s.psi))
+
+    series = {
+        "mean_displacement": lambda s: diagnostics.mean_displacement(s.rho, s.displacement,
+                                                                     grid, geometry),
+        "nucleus_mean_stress": nucleus_mean_stress,
+        "cell_volume": lambda s: diagnostics.cell_volume(s.rho, grid, geometry),
+    }
+    return Run(NAME, p, model, stepper, state, p["contraction_time"] + p["relaxation_time"],
+               True, _postprocess,
+               title=f"Failure of a focal adhesion, E_N/E_C = {p['stiffness_ratio']:g}, "
+                     f"ξ = {p['friction']:g} nN·s/µm³",
+               diagnostics=series, diagnostic_units=DIAGNOSTIC_UNITS, stages=stages)
+
+
+def _postprocess(run: Run, state, history, elapsed) -> xr.Dataset:
+    model = run.model
+    ds = io.field_dataset(state, model)
+    time = np.asarray(history.time)
+    ds = ds.assign_coords(time=("time", time, {"units": "s", "long_name": "time"}))
+    ds = ds.assign(history_variables(history, DIAGNOSTIC_UNITS))
+    starts = list(getattr(run, "stage_starts", []))
+    mean = np.asarray(history.diagnostics.get("mean_displacement", []), dtype=float)
+    stress = np.asarray(history.diagnostics.get("nucleus_mean_stress", []), dtype=float)
+    stage = np.asarray(history.diagnostics.get("stage", []), dtype=float)
+    scalars = {
+        "steps": (history.steps, "1", "time steps taken"),
+        "fft_count": (history.ffts, "1", "FFTs performed (estimate from the step structure)"),
+        "wall_time": (elapsed, "s", "wall-clock time of the run"),
+        "converged": (int(history.converged), "1",
+                      "1 if the last stage ended at mechanical equilibrium"),
+    }
+    if len(starts) > 1 and np.any(stage == 0) and np.any(stage == 1):
+        removal = starts[1]
+        at_removal = mean[stage == 0][-1]          # the contracted equilibrium
+        stress_at_removal = stress[stage == 0][-1]
+        change = mean - at_removal
+        ds["mean_displacement_change"] = ("time", change, {
+            "units": "µm", "long_name": "⟨|u|⟩ minus its value at the removal of the spot"})
+        after = stage == 1
+        t_relax = np.concatenate([[0.0], time[after] - removal])
+        u_relax = np.concatenate([[0.0], change[after]])
+        scalars["removal_time"] = (removal, "s", "time at which the spot was removed")
+        scalars["nucleus_mean_stress_change"] = (
+            stress[-1] - stress_at_removal, "nN/µm",
+            "change of the nucleus-averaged mean stress from the removal to the end")
+        try:
+            fit = fit_kelvin_voigt(t_relax, u_relax)
+        except (ValueError, RuntimeError) as error:
+            ds.attrs["kelvin_voigt_fit"] = f"failed: {error}"
+        else:
+            scalars["relaxation_time"] = (fit["relaxation_time"], "s",
+                                          "τ_R of the Kelvin–Voigt fit u_max[1 − exp(−t/τ_R)]")
+            scalars["relaxation_time_error"] = (fit["relaxation_time_error"], "s",
+                                                "standard error of τ_R")
+            scalars["plateau"] = (fit["plateau"], "µm", "u_max of the Kelvin–Voigt fit")
+            scalars["plateau_error"] = (fit["plateau_error"], "µm", "standard error of u_max")
+            scalars["fit_r_squared"] = (fit["r_squared"], "1",
+                                        "coefficient of determination of the fit")
+    for name, (value, unit, long_name) in scalars.items():
+        ds[name] = ((), value, {"units": unit, "long_name": long_name})
+    ds.attrs.update(io.global_attributes(title=run.title, setup=NAME, model=model,
+                                         parameters=run.parameter_record()))
+    return ds

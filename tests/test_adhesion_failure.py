@@ -1,0 +1,61 @@
+"""Set-up 3, the failure of a focal adhesion, on a small hexagon.
+
+Edge 8 µm, R_N = 3 µm, w = 1 µm on a 28 µm domain at 64² (the reference
+geometry of MODEL.md is run by experiments/). The relaxation after the
+removal is overdamped: ξ u̇ = −K u gives τ_R = ξ/K, so the fitted τ_R must
+scale with ξ and not with dt.
+"""
+
+import numpy as np
+import pytest
+
+import spectralcell as sc
+from spectralcell import diagnostics
+
+SMALL = dict(grid=64, domain_size=28.0, hexagon_edge=8.0, nucleus_radius=3.0,
+             interface_width=1.0)
+
+
+def failure(**settings):
+    return sc.setups.adhesion_failure(**{**SMALL, **settings}).execute(progress=False)
+
+
+@pytest.fixture(scope="module")
+def reference():
+    return failure()
+
+
+def test_relaxation_follows_kelvin_voigt(reference):
+    ds = reference
+    assert int(ds.converged) == 1
+    stage = ds.stage.values
+    assert stage[0] == 0 and stage[-1] == 1 and np.all(np.diff(stage) >= 0)
+    assert float(ds.fit_r_squared) >= 0.99
+    # ⟨|u|⟩ grows after the removal: the released corner retracts
+    assert float(ds.plateau) > 0.05
+    change = ds.mean_displacement_change.values[stage == 1]
+    assert change[-1] == pytest.approx(float(ds.plateau), rel=0.05)
+    assert 0 < float(ds.relaxation_time) < float(ds.time[-1] - ds.removal_time)
+
+
+def test_released_corner_retracts(reference):
+    """The right-most spot was removed: the cell edge on +x ends closer to
+    the centre than the still-adhered corner on −x."""
+    grid = sc.Grid.square(64, 28.0)
+    profile = diagnostics.centerline(reference.rho.values, grid)
+    right = diagnostics.level_crossing(grid.x[grid.x > 0], profile[grid.x > 0])
+    left = -diagnostics.level_crossing(-grid.x[grid.x < 0][::-1], profile[grid.x < 0][::-1])
+    assert right < abs(left) - 0.3
+
+
+def test_relaxation_time_scales_with_friction(reference):
+    doubled = failure(friction=0.008)
+    ratio = float(doubled.relaxation_time) / float(reference.relaxation_time)
+    assert ratio == pytest.approx(2.0, rel=0.02)
+
+
+def test_bad_geometry_is_rejected():
+    with pytest.raises(ValueError, match="nucleus_radius"):
+        sc.setups.adhesion_failure(**{**SMALL, "nucleus_radius": 6.5})
+    with pytest.raises(ValueError, match="hexagon_edge"):
+        sc.setups.adhesion_failure(**{**SMALL, "hexagon_edge": 12.0})
