@@ -247,6 +247,18 @@ def add_and_check(u, increment, out):
 
 
 @_jit
+def difference_max(increment, velocity, dt):
+    """max |δ − Δt v| over the grid (both components)."""
+    flat_d, flat_v = increment.ravel(), velocity.ravel()
+    largest = 0.0
+    for i in range(flat_d.size):
+        value = abs(flat_d[i] - dt * flat_v[i])
+        if value > largest:
+            largest = value
+    return largest
+
+
+@_jit
 def all_finite(a):
     """True if every entry of a real array is finite."""
     flat = a.ravel()

@@ -213,6 +213,16 @@ class Numerics(_Parameters):
         0: fixed steps.
     max_phase_change : float
         Largest allowed max|Δt v·∇φ| per step, in (0, 0.5].
+    error_tolerance : float
+        With ``adaptive``: the largest relative local time error of the
+        displacement per step, estimated as ½ max|δ − (Δt/Δt_prev) δ_prev| /
+        max|u| (the difference of the step from the previous one, which is
+        the local error of backward Euler); 0 switches the control off. The
+        step is retried shorter above it and grows while below.
+    time_order : int
+        1: backward Euler for the mechanics; 2: variable-step BDF2
+        (second order; ``implicit-pcg`` only, the semi-implicit scheme is
+        first order).
     equilibrium_tolerance : float
         Relative force-balance residual at which a quasi-static run stops.
     cg_tolerance : float
@@ -228,6 +238,11 @@ class Numerics(_Parameters):
     adaptive: int = _param(1, "1", 0, 1, doc="limit the advective change per step (1) or not (0)")
     max_phase_change: float = _param(0.02, "1", 0.0, 0.5, low_open=True,
                                      doc="largest advective phase-field change per step")
+    error_tolerance: float = _param(0.0, "1", 0.0, 1.0,
+                                    doc="relative local time error per step (0: off)")
+    time_order: int = field(default=2, metadata={
+        "unit": "1", "low": 1, "high": 2, "low_open": False, "high_open": False,
+        "integer": True, "doc": "order of the mechanics time stepping (implicit-pcg)"})
     equilibrium_tolerance: float = _param(1e-3, "1", 0.0, 1.0, low_open=True,
                                           doc="relative force residual that ends a run")
     cg_tolerance: float = _param(3e-2, "1", 0.0, 1.0, low_open=True,

@@ -85,6 +85,9 @@ class State:
     phase_hats: np.ndarray | None = None
     #: rfft2 of u, shape (2, ny, nx//2+1), or None
     displacement_hat: np.ndarray | None = None
+    #: the length of the last step taken, s (0 before the first): BDF2 and the
+    #: error estimate need it together with ``velocity``
+    previous_dt: float = 0.0
 
     def replace(self, **changes) -> "State":
         """A copy with ``changes``; spectral coefficients of changed fields are dropped."""
@@ -92,6 +95,8 @@ class State:
             changes["phase_hats"] = None
         if "displacement" in changes and "displacement_hat" not in changes:
             changes["displacement_hat"] = None
+        if "displacement" in changes and "velocity" not in changes:
+            changes["velocity"], changes["previous_dt"] = None, 0.0
         return dataclasses.replace(self, **changes)
 
 @dataclass
@@ -104,6 +109,8 @@ class StepInfo:
     rejected: int = 0
     iterations: int = 0
     ffts: int = 0
+    #: estimated relative local time error (see ``Numerics.error_tolerance``), NaN if none
+    error: float = float("nan")
 
 
 class NonFiniteError(FloatingPointError):
@@ -326,10 +333,23 @@ class Stepper:
         rejected, iterations = 0, 0
         # an inner solve need not go below a tenth of the equilibrium tolerance
         floor = 0.1 * numerics.equilibrium_tolerance * math.sqrt(drive_sq) if drive_sq else 0.0
+        history_known = state.velocity is not None and state.previous_dt > 0
+        second_order = (numerics.time_order == 2 and history_known
+                        and self.scheme.name == "implicit-pcg")
+        error_control = numerics.adaptive and numerics.error_tolerance > 0 and history_known
         while True:
+            friction = cell.friction
+            if second_order:
+                # variable-step BDF2 for the increment δ = u⁺ − u, ω = Δt/Δt_prev:
+                # (ξ(1+2ω)/((1+ω)Δt) + A') δ = r₀ + ξ ω/(1+ω) v_prev
+                omega = dt / state.previous_dt
+                mass = friction * (1 + 2 * omega) / ((1 + omega) * dt)
+                rhs = r0 + (friction * omega / (1 + omega)) * state.velocity
+            else:
+                mass, rhs = friction / dt, r0
             guess = None if state.velocity is None else state.velocity * dt
             increment, its, increment_hat = self.scheme.solve(
-                model, mechanics, r0, cell.friction / dt, numerics, floor, guess)
+                model, mechanics, rhs, mass, numerics, floor, guess)
             iterations += its
             change = kernels.advective_change(increment, fields.grad_rho, fields.grad_psi)
             if not math.isfinite(change):
@@ -337,9 +357,18 @@ class Stepper:
                     f"the displacement became non-finite at step {state.step + 1}, "
                     f"t = {state.time + dt:.6g} s (dt = {dt:.3g} s); the forces are not "
                     "finite: check the parameters, reduce dt or max_phase_change")
-            if not numerics.adaptive or change <= 1.5 * limit or dt <= 1e-9:
+            shrink = 1.0
+            if numerics.adaptive and change > 1.5 * limit:
+                shrink = min(shrink, max(0.1, 0.9 * limit / change))
+            error = float("nan")
+            if error_control:
+                error = self._error_estimate(increment, state, dt)
+                if error > numerics.error_tolerance:
+                    shrink = min(shrink, max(0.2, 0.9 * math.sqrt(
+                        numerics.error_tolerance / error)))
+            if shrink == 1.0 or dt <= 1e-9:
                 break
-            dt *= max(0.1, 0.9 * limit / change)
+            dt *= shrink
             rejected += 1
         # phase fields: (1/Δt + S − DΔ) φ⁺ = φ/Δt + S φ + N(φ, v), v = δ/Δt
         velocity = increment / dt
@@ -366,14 +395,28 @@ class Stepper:
         displacement = fft.empty_real((2,))
         finite, largest = kernels.add_and_check(state.displacement, increment, displacement)
         self._check(rho_new, psi_new, finite, largest, state, dt)
-        if numerics.adaptive and change > 0:
-            dt_next = min(numerics.dt, dt * min(2.0, 0.9 * limit / change))
+        if numerics.adaptive:
+            growth = 2.0
+            if change > 0:
+                growth = min(growth, 0.9 * limit / change)
+            if error_control and error > 0:
+                growth = min(growth, 0.9 * math.sqrt(numerics.error_tolerance / error))
+            dt_next = min(numerics.dt, dt * max(growth, 0.2))
         else:
             dt_next = numerics.dt
         new_state = State(rho_new, psi_new, displacement, state.time + dt, state.step + 1,
-                          dt_next, velocity, phase_hats, displacement_hat)
+                          dt_next, velocity, phase_hats, displacement_hat, dt)
         ffts += iterations * self.scheme.ffts_per_iteration + rejected * self.scheme.ffts_per_solve
-        return new_state, StepInfo(dt, residual, change, rejected, iterations, ffts)
+        return new_state, StepInfo(dt, residual, change, rejected, iterations, ffts, error)
+
+    @staticmethod
+    def _error_estimate(increment, state, dt):
+        """½ max|δ − (Δt/Δt_prev) δ_prev| / max|u|: the local error of a
+        backward-Euler step, ½Δt²|ü|, relative to the displacement (with a
+        floor of 10⁻³ µm so that a cell at rest does not force tiny steps)."""
+        scale = max(float(np.max(np.abs(state.displacement))), 1e-3)
+        difference = kernels.difference_max(increment, state.velocity, dt)
+        return 0.5 * difference / scale
 
     def _check(self, rho, psi, displacement_finite, largest_displacement, state, dt):
         for name, finite in (("rho", kernels.all_finite(rho)), ("psi", kernels.all_finite(psi)),
@@ -405,6 +448,7 @@ class History:
     phase_change: list = field(default_factory=list)
     iterations: list = field(default_factory=list)
     rejected: list = field(default_factory=list)
+    error: list = field(default_factory=list)
     diagnostics: dict = field(default_factory=dict)
     ffts: int = 0
     steps: int = 0
@@ -420,6 +464,7 @@ class History:
         self.phase_change.append(info.phase_change)
         self.iterations.append(info.iterations)
         self.rejected.append(info.rejected)
+        self.error.append(info.error)
         for name, value in diagnostics.items():
             self.diagnostics.setdefault(name, []).append(value)
 

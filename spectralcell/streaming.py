@@ -55,6 +55,7 @@ STEP_SERIES = {
     "phase_change": ("1", "largest advective phase-field change in the step"),
     "cg_iterations": ("1", "inner CG iterations in the step"),
     "rejected_steps": ("1", "shortened retries before the step was accepted"),
+    "time_error": ("1", "estimated relative local time error of the step (NaN: not estimated)"),
 }
 
 
@@ -290,7 +291,8 @@ def write_checkpoint(path, state, history, *, run_settings: dict, stream_counts,
                 "converged": int(history.converged),
                 "final_residual": float(history.final_residual)}
     attrs = {"spectralcell_checkpoint": 1, "time": float(state.time), "step": int(state.step),
-             "dt": float(state.dt), "records": int(stream_counts[0]),
+             "dt": float(state.dt), "previous_dt": float(state.previous_dt),
+             "records": int(stream_counts[0]),
              "snapshots": int(stream_counts[1]), "history": json.dumps(counters),
              "run": json.dumps(run_settings, sort_keys=True, default=io._json_default)}
     dataset = xr.Dataset(data, attrs=attrs)
@@ -329,7 +331,8 @@ def read_checkpoint(path):
     state = State(np.ascontiguousarray(ds["rho"].values), np.ascontiguousarray(ds["psi"].values),
                   np.ascontiguousarray(ds["displacement"].values), float(ds.attrs["time"]),
                   int(ds.attrs["step"]), float(ds.attrs["dt"]), velocity,
-                  spectrum("phase_hats"), spectrum("displacement_hat"))
+                  spectrum("phase_hats"), spectrum("displacement_hat"),
+                  float(ds.attrs.get("previous_dt", 0.0)))
     series = {name[len("series_"):]: ds[name].values for name in ds.data_vars
               if name.startswith("series_")}
     return (state, json.loads(ds.attrs["history"]), json.loads(ds.attrs["run"]),
@@ -395,7 +398,7 @@ class StreamingOutput:
     def record(self, state, info, diagnostics: dict):
         row = {"time": state.time, "dt": info.dt, "equilibrium_residual": info.residual,
                "phase_change": info.phase_change, "cg_iterations": info.iterations,
-               "rejected_steps": info.rejected}
+               "rejected_steps": info.rejected, "time_error": info.error}
         row.update(diagnostics)
         self.rows.append(row)
 

@@ -59,3 +59,22 @@ def test_bad_geometry_is_rejected():
         sc.setups.adhesion_failure(**{**SMALL, "nucleus_radius": 6.5})
     with pytest.raises(ValueError, match="hexagon_edge"):
         sc.setups.adhesion_failure(**{**SMALL, "hexagon_edge": 12.0})
+
+
+def test_relaxation_time_does_not_depend_on_dt(reference):
+    """The issue's check: τ_R at dt = 10⁻³ s (fixed) and 10⁻² s (the
+    default, adaptive) within 2 %."""
+    fine = failure(dt=1e-3, adaptive=0)
+    assert float(fine.relaxation_time) == pytest.approx(float(reference.relaxation_time),
+                                                        rel=0.02)
+
+
+def test_bdf2_is_second_order_where_euler_is_not():
+    """Fixed steps of 0.02 s ≈ τ_R/8: variable-step BDF2 (restarted with
+    Euler at the removal) keeps τ_R within 1 % of the dt = 2 ms value;
+    backward Euler is off by its first-order error ≈ Δt/(2τ_R) ≈ 6 %."""
+    tau = {order: float(failure(dt=0.02, adaptive=0, time_order=order).relaxation_time)
+           for order in (1, 2)}
+    exact = float(failure(dt=0.002, adaptive=0).relaxation_time)
+    assert tau[2] == pytest.approx(exact, rel=0.01)
+    assert abs(tau[1] / exact - 1) > 0.03

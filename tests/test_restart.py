@@ -174,7 +174,7 @@ def test_killed_and_resumed_run_equals_uninterrupted_run(tmp_path, arguments, st
         series = [name for name, var in a.data_vars.items() if var.dims == ("time",)]
         assert "dt" in series and "equilibrium_residual" in series
         for name in series:
-            assert np.array_equal(a[name].values, b[name].values), name
+            assert np.array_equal(a[name].values, b[name].values, equal_nan=True), name
         assert np.array_equal(a.snapshot_time.values, b.snapshot_time.values)
         assert np.array_equal(a.rho_snapshot.values, b.rho_snapshot.values)
         assert int(a.steps) == int(b.steps)

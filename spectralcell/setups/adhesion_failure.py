@@ -8,7 +8,11 @@ mechanical equilibrium; then the right-most spot is removed (a
 stage, t = 0 of the relaxation) and the cell relaxes to a new equilibrium.
 The cell-averaged displacement ⟨|u|⟩ = ∫ρ|u| dΩ/∫ρ dΩ, relative to its
 value at the removal, is fitted to the Kelvin–Voigt law
-u_max[1 − exp(−t/τ_R)] (:func:`spectralcell.fits.fit_kelvin_voigt`).
+u_max[1 − exp(−t/τ_R)] (:func:`spectralcell.fits.fit_kelvin_voigt`), on a
+uniform grid of 201 times from the removal until the change first reaches
+99 % of its final value (linear interpolation of the records), so that the
+fit depends neither on how the steps were spaced nor on when the
+equilibrium test ended the run.
 """
 
 from __future__ import annotations
@@ -59,6 +63,10 @@ PARAMETERS = {p.name: p for p in (
               doc="adaptive-step bound on the advective phase-field change"),
     Parameter("adaptive", 1, "1", 0, 1, integer=True,
               doc="1: shorten steps in fast transients; 0: fixed dt"),
+    Parameter("error_tolerance", 0.0, "1", 0.0, 1.0,
+              doc="with adaptive: relative local time error per step (0: no error control)"),
+    Parameter("time_order", 2, "1", 1, 2, integer=True,
+              doc="mechanics time stepping: 1 backward Euler, 2 BDF2 (implicit-pcg)"),
     Parameter("fft_backend", "auto", choices=("auto", "pyfftw", "scipy"), doc="FFT library"),
     Parameter("fft_threads", 1, "1", 1, 256, integer=True, doc="threads per FFT"),
 )}
@@ -120,6 +128,7 @@ def adhesion_failure(**parameters) -> Run:
     numerics = Numerics(dt=p["dt"], scheme=p["scheme"],
                         equilibrium_tolerance=p["equilibrium_tolerance"],
                         max_phase_change=p["max_phase_change"], adaptive=p["adaptive"],
+                        error_tolerance=p["error_tolerance"], time_order=p["time_order"],
                         fft_backend=p["fft_backend"], fft_threads=p["fft_threads"])
     adhesion_width = shapes.edge_width(width, 0.25, cell.diffusion)
     centers = spot_centers(edge)
@@ -191,8 +200,16 @@ def _postprocess(run: Run, state, history, elapsed) -> xr.Dataset:
         scalars["nucleus_mean_stress_change"] = (
             stress[-1] - stress_at_removal, "nN/µm",
             "change of the nucleus-averaged mean stress from the removal to the end")
+        # fit on a uniform time grid up to 99 % of the final change: the
+        # records are dense where the steps are short (a fit on them would
+        # weight the early relaxation more the more adaptive the stepping),
+        # and the run ends when the equilibrium test is met, which depends
+        # on the step; the window is set by the curve instead
+        reached = np.nonzero(np.abs(u_relax) >= 0.99 * abs(u_relax[-1]))[0]
+        window = t_relax[reached[0]] if reached.size and reached[0] >= 3 else t_relax[-1]
+        uniform = np.linspace(0.0, window, 201)
         try:
-            fit = fit_kelvin_voigt(t_relax, u_relax)
+            fit = fit_kelvin_voigt(uniform, np.interp(uniform, t_relax, u_relax))
         except (ValueError, RuntimeError) as error:
             ds.attrs["kelvin_voigt_fit"] = f"failed: {error}"
         else:
@@ -204,6 +221,8 @@ def _postprocess(run: Run, state, history, elapsed) -> xr.Dataset:
             scalars["plateau_error"] = (fit["plateau_error"], "µm", "standard error of u_max")
             scalars["fit_r_squared"] = (fit["r_squared"], "1",
                                         "coefficient of determination of the fit")
+            scalars["fit_window"] = (window, "s", "the fit covers [0, fit_window] after the "
+                                                  "removal (99 % of the final change)")
     for name, (value, unit, long_name) in scalars.items():
         ds[name] = ((), value, {"units": unit, "long_name": long_name})
     ds.attrs.update(io.global_attributes(title=run.title, setup=NAME, model=model,

@@ -250,6 +250,10 @@ class Run:
                 if index >= len(self.stage_starts):  # the stage begins now
                     for change in current.changes:
                         change.apply(self.model)
+                    if current.changes:
+                        # the forces jump: a multistep method must not reach
+                        # back across the change (BDF2 restarts with Euler)
+                        state = dataclasses.replace(state, previous_dt=0.0)
                     self.stage_starts.append(state.time)
                     history.converged = False
                     if output is not None:
@@ -294,7 +298,7 @@ class Run:
         full.time = list(series.pop("time"))
         for name, attribute in (("dt", "dt"), ("equilibrium_residual", "residual"),
                                 ("phase_change", "phase_change"), ("cg_iterations", "iterations"),
-                                ("rejected_steps", "rejected")):
+                                ("rejected_steps", "rejected"), ("time_error", "error")):
             setattr(full, attribute, list(series.pop(name)))
         full.diagnostics = {name: list(values) for name, values in series.items()}
         dataset = self.postprocess(self, state, full, elapsed)
@@ -353,6 +357,9 @@ def history_variables(history, extra_units: dict) -> dict:
             "units": "1", "long_name": "inner CG iterations in the step"}),
         "rejected_steps": ("time", np.asarray(history.rejected), {
             "units": "1", "long_name": "shortened retries before the step was accepted"}),
+        "time_error": ("time", np.asarray(history.error, dtype=float), {
+            "units": "1", "long_name": "estimated relative local time error of the step "
+                                       "(NaN: not estimated)"}),
     }
     for name, values in history.diagnostics.items():
         unit, long_name = extra_units[name]
