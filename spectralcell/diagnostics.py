@@ -71,3 +71,34 @@ def edge_displacement(rho, displacement, grid):
     positive = grid.x > 0
     radius = level_crossing(grid.x[positive], centerline(rho, grid)[positive])
     return interpolate_at(grid.x[positive], centerline(displacement[0], grid)[positive], radius)
+
+
+def invagination_depths(rho, grid, half_width, half_height, level=0.5):
+    """How far each edge of a rectangular cell bends in between its corners.
+
+    For the rectangle with corners (±``half_width``, ±``half_height``) (µm):
+    along every grid line between the corners, the position of the
+    ``level`` contour beyond the centre is found, and the depth is the
+    largest distance by which it falls short of the straight edge. Returns
+    ``{"top", "bottom", "left", "right"}`` in µm (positive: invaginated; NaN
+    where the contour is not crossed).
+    """
+    x, y = grid.x, grid.y
+    depths = {}
+    columns = np.nonzero(np.abs(x) < half_width)[0]
+    rows = np.nonzero(np.abs(y) < half_height)[0]
+    for name, sign in (("top", 1.0), ("bottom", -1.0)):
+        upward = y * sign > 0
+        order = np.argsort(y[upward] * sign)
+        reach = [level_crossing((y[upward] * sign)[order], rho[upward, i][order], level)
+                 for i in columns]
+        depths[name] = float(np.nanmax(half_height - np.asarray(reach))) if len(reach) \
+            else float("nan")
+    for name, sign in (("right", 1.0), ("left", -1.0)):
+        outward = x * sign > 0
+        order = np.argsort(x[outward] * sign)
+        reach = [level_crossing((x[outward] * sign)[order], rho[j, outward][order], level)
+                 for j in rows]
+        depths[name] = float(np.nanmax(half_width - np.asarray(reach))) if len(reach) \
+            else float("nan")
+    return depths

@@ -36,3 +36,19 @@ def test_polygon_rejects_bad_vertices():
     grid = Grid((16, 16), (4.0, 4.0))
     with pytest.raises(ValueError, match="three"):
         shapes.polygon(grid, [(0, 0), (1, 0)], 0.5)
+
+
+def test_invagination_depths_of_a_bent_rectangle():
+    """A rectangle whose top edge is pushed in by a parabola of depth 1.5 µm
+    (and whose other edges are straight) has depths 1.5, 0, 0, 0."""
+    from spectralcell import diagnostics
+
+    grid = Grid((200, 400), (25.0, 50.0))
+    xx, yy = grid.coordinates
+    top = 7.5 - 1.5 * (1 - (xx / 15.0) ** 2)
+    signed = np.minimum.reduce([top - yy, yy + 7.5, 15.0 - xx, xx + 15.0])
+    rho = shapes.tanh_profile(signed, 0.5)
+    depths = diagnostics.invagination_depths(rho, grid, 15.0, 7.5)
+    assert depths["top"] == pytest.approx(1.5, abs=0.02)
+    for name in ("bottom", "left", "right"):
+        assert abs(depths[name]) < 0.05, name

@@ -9,10 +9,12 @@ from __future__ import annotations
 
 from . import adhered_disk as _adhered_disk
 from . import adhesion_failure as _adhesion_failure
+from . import adhesion_pattern as _adhesion_pattern
 from .base import Parameter, Run, RunFailed, resume
 
 adhered_disk = _adhered_disk.adhered_disk
 adhesion_failure = _adhesion_failure.adhesion_failure
+adhesion_pattern = _adhesion_pattern.adhesion_pattern
 
 REGISTRY = {
     _adhered_disk.NAME: (_adhered_disk.adhered_disk, _adhered_disk.PARAMETERS,
@@ -21,6 +23,9 @@ REGISTRY = {
     _adhesion_failure.NAME: (_adhesion_failure.adhesion_failure, _adhesion_failure.PARAMETERS,
                              "MODEL.md set-up 3: hexagon on six adhesion spots; one spot "
                              "fails, Kelvin–Voigt relaxation"),
+    _adhesion_pattern.NAME: (_adhesion_pattern.adhesion_pattern, _adhesion_pattern.PARAMETERS,
+                             "MODEL.md set-up 2: rectangle on four corner spots; invaginated "
+                             "arcs, tr Σ along y = 0"),
 }
 
 
@@ -50,6 +55,6 @@ def from_dataset(dataset) -> Run:
     return get(dataset.attrs["setup"])(**parameters_of(dataset)["setup"])
 
 
-__all__ = ["Run", "RunFailed", "Parameter", "adhered_disk", "adhesion_failure", "names", "get",
-           "parameters",
+__all__ = ["Run", "RunFailed", "Parameter", "adhered_disk", "adhesion_failure",
+           "adhesion_pattern", "names", "get", "parameters",
            "from_dataset", "resume"]

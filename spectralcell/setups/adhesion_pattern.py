@@ -1,0 +1,166 @@
+"""Set-up 2 of MODEL.md: a cell on a rectangular adhesion pattern.
+
+A 30 × 15 µm rectangle with a circular nucleus (R_N = 5 µm, centred or
+shifted along x) adheres only through four spots (radius 1.15 µm,
+Y0 = 16 nN/µm³) centred on its corners, on a 50 × 25 µm domain. It contracts
+(σ0/E_C = 0.4) to mechanical equilibrium: the free edges between the spots
+bend inwards into arcs. The dataset holds the final fields,
+``stress_trace_centerline(x)`` along y = 0 and the invagination depth of
+each edge (:func:`spectralcell.diagnostics.invagination_depths`).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import xarray as xr
+
+from .. import diagnostics, io, shapes
+from ..forces import ElasticFoundation
+from ..geometry import PlaneStress
+from ..grid import Grid
+from ..model import Model
+from ..params import SCHEMES, Cell, Material, Numerics
+from ..stepping import Stepper
+from .base import Parameter, Run, history_variables, resolve_parameters
+
+NAME = "adhesion-pattern"
+
+PARAMETERS = {p.name: p for p in (
+    Parameter("stiffness_ratio", 1.0, "1", 0.0, None, low_open=True, doc="E_N/E_C"),
+    Parameter("nucleus_shift", 0.0, "µm", None, None,
+              doc="shift of the nucleus centre along x (MODEL.md: 0 or 1.5 R_N = 7.5 µm)"),
+    Parameter("active_stress", 0.4, "kPa", 0.0, None, doc="σ0 (MODEL.md: σ0/E_C = 0.4)"),
+    Parameter("grid", 512, "1", 16, 8192, integer=True,
+              doc="grid points along x (y has half as many; MODEL.md: 1024)"),
+    Parameter("dt", 0.01, "s", 0.0, 10.0, low_open=True,
+              doc="largest time step (adaptive steps are shorter in fast transients)"),
+    Parameter("interface_width", 0.5, "µm", 0.0, None, low_open=True, doc="w"),
+    Parameter("cell_width", 30.0, "µm", 0.0, None, low_open=True, doc="initial cell length (x)"),
+    Parameter("cell_height", 15.0, "µm", 0.0, None, low_open=True, doc="initial cell height (y)"),
+    Parameter("nucleus_radius", 5.0, "µm", 0.0, None, low_open=True, doc="R_N"),
+    Parameter("spot_radius", 1.15, "µm", 0.0, None, low_open=True, doc="radius of the spots"),
+    Parameter("spot_adhesion", 16.0, "nN/µm³", 0.0, None, low_open=True, doc="Y0 of the spots"),
+    Parameter("domain_width", 50.0, "µm", 0.0, None, low_open=True, doc="domain length (x)"),
+    Parameter("cytoplasm_modulus", 1.0, "kPa", 0.0, None, low_open=True, doc="E_C"),
+    Parameter("poisson_ratio", 0.5, "1", -1.0, 0.5, low_open=True, doc="ν_C = ν_N"),
+    Parameter("friction", 0.004, "nN·s/µm³", 0.0, None, low_open=True, doc="ξ"),
+    Parameter("suppression", 0.014, "nN·s/µm³", 0.0, None, doc="γ"),
+    Parameter("t_end", 20.0, "s", 0.0, None, low_open=True,
+              doc="largest simulated time (the run stops at equilibrium)"),
+    Parameter("scheme", "implicit-pcg", choices=SCHEMES, doc="mechanics scheme"),
+    Parameter("equilibrium_tolerance", 2e-3, "1", 0.0, 1.0, low_open=True,
+              doc="relative force residual that ends the run"),
+    Parameter("max_phase_change", 0.02, "1", 0.0, 0.5, low_open=True,
+              doc="adaptive-step bound on the advective phase-field change"),
+    Parameter("adaptive", 1, "1", 0, 1, integer=True,
+              doc="1: shorten steps in fast transients; 0: fixed dt"),
+    Parameter("fft_backend", "auto", choices=("auto", "pyfftw", "scipy"), doc="FFT library"),
+    Parameter("fft_threads", 1, "1", 1, 256, integer=True, doc="threads per FFT"),
+)}
+
+DIAGNOSTIC_UNITS = {
+    "mean_displacement": ("µm", "cell-averaged displacement ⟨|u|⟩ = ∫ρ|u| dΩ/∫ρ dΩ"),
+    "cell_volume": ("µm²", "cell area ∫ρ dΩ"),
+}
+
+
+def adhesion_pattern(**parameters) -> Run:
+    """Build the adhesion-pattern run (MODEL.md set-up 2).
+
+    Parameters
+    ----------
+    **parameters
+        Any of ``PARAMETERS`` (``spectralcell list adhesion-pattern``):
+        ``stiffness_ratio`` (E_N/E_C), ``nucleus_shift`` (µm along x),
+        ``active_stress`` (σ0, kPa), ``grid`` (points along x), ...
+
+    Raises
+    ------
+    ValueError
+        For unknown names or out-of-range values, an interface width under
+        two grid spacings, a cell that does not fit the domain, or a nucleus
+        that is not inside the cell.
+    """
+    p = resolve_parameters(NAME, PARAMETERS, parameters)
+    if p["grid"] % 2:
+        raise ValueError(f"grid = {p['grid']} must be even (the domain has grid/2 points in y)")
+    length = p["domain_width"]
+    grid = Grid((p["grid"] // 2, p["grid"]), (length / 2, length))
+    width = p["interface_width"]
+    if width < 2 * grid.spacing:
+        raise ValueError(
+            f"interface_width = {width} µm is below two grid spacings (2Δx = "
+            f"{2 * grid.spacing:.4g} µm at grid = {p['grid']} over {length} µm): "
+            f"use interface_width >= {2 * grid.spacing:.4g} µm or grid >= "
+            f"{int(np.ceil(2 * length / width / 2) * 2)}")
+    half_width, half_height = p["cell_width"] / 2, p["cell_height"] / 2
+    margin = 4 * width + p["spot_radius"]
+    if half_width + margin > length / 2 or half_height + margin > length / 4:
+        raise ValueError(f"cell_width = {p['cell_width']} µm, cell_height = "
+                         f"{p['cell_height']} µm do not fit the {length} × {length / 2} µm "
+                         f"domain with a margin of {margin:g} µm (4w + spot radius)")
+    reach = abs(p["nucleus_shift"]) + p["nucleus_radius"] + 2 * width
+    if reach > half_width or p["nucleus_radius"] + 2 * width > half_height:
+        raise ValueError(f"nucleus_radius = {p['nucleus_radius']} µm with nucleus_shift = "
+                         f"{p['nucleus_shift']} µm: the nucleus must lie inside the cell by "
+                         f"2w (|shift| + R_N + 2w <= {half_width:g} µm and R_N + 2w <= "
+                         f"{half_height:g} µm)")
+    cell = Cell(cytoplasm=Material(p["cytoplasm_modulus"], p["poisson_ratio"]),
+                nucleus=Material(p["cytoplasm_modulus"] * p["stiffness_ratio"],
+                                 p["poisson_ratio"]),
+                active_stress=p["active_stress"], friction=p["friction"],
+                suppression=p["suppression"], interface_width=width)
+    numerics = Numerics(dt=p["dt"], scheme=p["scheme"],
+                        equilibrium_tolerance=p["equilibrium_tolerance"],
+                        max_phase_change=p["max_phase_change"], adaptive=p["adaptive"],
+                        fft_backend=p["fft_backend"], fft_threads=p["fft_threads"])
+    corners = shapes.rectangle_vertices(p["cell_width"], p["cell_height"])
+    adhesion_width = shapes.edge_width(width, 0.25, cell.diffusion)
+    adhesion = ElasticFoundation(
+        p["spot_adhesion"] * shapes.spots(grid, [tuple(c) for c in corners], p["spot_radius"],
+                                          adhesion_width),
+        {"spots": 4, "spot_radius": p["spot_radius"], "adhesion_edge_width": adhesion_width})
+    geometry = PlaneStress()
+    model = Model(grid, cell, geometry, [adhesion], numerics)
+    stepper = Stepper(model, numerics)
+    state = stepper.initial_state(
+        shapes.polygon(grid, corners, width),
+        shapes.disk(grid, p["nucleus_radius"], width, center=(p["nucleus_shift"], 0.0)))
+    series = {
+        "mean_displacement": lambda s: diagnostics.mean_displacement(s.rho, s.displacement,
+                                                                     grid, geometry),
+        "cell_volume": lambda s: diagnostics.cell_volume(s.rho, grid, geometry),
+    }
+    return Run(NAME, p, model, stepper, state, p["t_end"], True, _postprocess,
+               title=f"Cell on a rectangular adhesion pattern, E_N/E_C = "
+                     f"{p['stiffness_ratio']:g}, nucleus shift {p['nucleus_shift']:g} µm",
+               diagnostics=series, diagnostic_units=DIAGNOSTIC_UNITS)
+
+
+def _postprocess(run: Run, state, history, elapsed) -> xr.Dataset:
+    model, p = run.model, run.parameters
+    grid = model.grid
+    trace = model.stress_trace(state.rho, state.psi, state.displacement)
+    ds = io.field_dataset(state, model, stress_trace=trace)
+    ds = ds.assign_coords(time=("time", np.asarray(history.time),
+                                {"units": "s", "long_name": "time"}))
+    ds["stress_trace_centerline"] = ("x", diagnostics.centerline(trace, grid), {
+        "units": ds["stress_trace"].attrs["units"], "long_name": "tr Σ along y = 0"})
+    depths = diagnostics.invagination_depths(state.rho, grid, p["cell_width"] / 2,
+                                             p["cell_height"] / 2)
+    scalars = {f"invagination_depth_{edge}": (value, "µm", f"largest inward bend of the "
+                                              f"{edge} edge from the line between its spots")
+               for edge, value in depths.items()}
+    scalars.update({
+        "steps": (history.steps, "1", "time steps taken"),
+        "fft_count": (history.ffts, "1", "FFTs performed (estimate from the step structure)"),
+        "wall_time": (elapsed, "s", "wall-clock time of the run"),
+        "converged": (int(history.converged), "1", "1 if the equilibrium test was met"),
+        "final_residual": (history.final_residual, "1", "equilibrium residual at the end"),
+    })
+    for name, (value, unit, long_name) in scalars.items():
+        ds[name] = ((), value, {"units": unit, "long_name": long_name})
+    ds = ds.assign(history_variables(history, DIAGNOSTIC_UNITS))
+    ds.attrs.update(io.global_attributes(title=run.title, setup=NAME, model=model,
+                                         parameters=run.parameter_record()))
+    return ds
