@@ -294,13 +294,15 @@ class Run:
         if output is None:
             return self.postprocess(self, state, history, elapsed)
         series = output.stream.series(output.records)
+        # arrays, not lists: a run of 10⁵ steps would otherwise hold ~40 MB of
+        # Python floats while the dataset is made
         full = dataclasses.replace(history)
-        full.time = list(series.pop("time"))
+        full.time = series.pop("time")
         for name, attribute in (("dt", "dt"), ("equilibrium_residual", "residual"),
                                 ("phase_change", "phase_change"), ("cg_iterations", "iterations"),
                                 ("rejected_steps", "rejected"), ("time_error", "error")):
-            setattr(full, attribute, list(series.pop(name)))
-        full.diagnostics = {name: list(values) for name, values in series.items()}
+            setattr(full, attribute, series.pop(name))
+        full.diagnostics = series
         dataset = self.postprocess(self, state, full, elapsed)
         for name, variable in output.stream.snapshots().items():
             dataset[name] = variable
