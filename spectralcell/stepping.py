@@ -99,6 +99,11 @@ class State:
             changes["velocity"], changes["previous_dt"] = None, 0.0
         return dataclasses.replace(self, **changes)
 
+    def __repr__(self):
+        return (f"State(t = {self.time:.6g} s, step {self.step}, grid {self.rho.shape}, "
+                f"max|u| = {np.abs(self.displacement).max():.4g} µm)")
+
+
 @dataclass
 class StepInfo:
     """What one accepted step did."""

@@ -75,13 +75,11 @@ def test_existing_result_is_not_replaced(tmp_path):
 
 
 def test_truncate_drops_records_after_the_checkpoint(tmp_path):
-    out = tmp_path / "cut.nc"
-    sc.setups.adhered_disk(**SMALL, t_end=0.03).execute(
-        progress=False, out=out, checkpoints=Schedule(steps=4), snapshots=Schedule(steps=2))
-    # a result file mid-run: the stream layout (the final dataset has more)
+    """A result file as it is mid-run, cut back to a checkpoint's counts; a
+    damaged one rebuilt from the checkpoint's copy of the series."""
     stream = tmp_path / "stream.nc"
     run = sc.setups.adhered_disk(**SMALL, t_end=0.03)
-    template = run._stream_template({})
+    template = run._stream_template()
     ResultStream.create(stream, **template)
     rows = [{name: float(i) for name in template["series"]} | {"time": 0.1 * i}
             for i in range(7)]

@@ -160,7 +160,7 @@ class Run:
         :func:`resume`, which also rebuilds the Run). Schedules given here
         replace those of the checkpoint from now on."""
         from ..stepping import History
-        from ..streaming import checkpoint_path, read_checkpoint
+        from ..streaming import ResultStream, checkpoint_path, read_checkpoint
 
         out = Path(out)
         state, counters, settings, counts, series = read_checkpoint(checkpoint_path(out))
@@ -169,10 +169,8 @@ class Run:
                                ("flush", flush)):
             if schedule is not None:
                 settings[name] = schedule.to_dict()
-        stream = self._stream_template(settings)
-        from ..streaming import ResultStream
-
-        ResultStream(out).truncate(*counts, fallback_series=series, template=stream)
+        ResultStream(out).truncate(*counts, fallback_series=series,
+                                   template=self._stream_template())
         history = History(steps=counters["steps"], ffts=counters["ffts"],
                           converged=bool(counters["converged"]),
                           final_residual=counters["final_residual"])
@@ -183,7 +181,8 @@ class Run:
                                                stage_starts=settings.get("stage_starts", []))
 
     # -- internals -----------------------------------------------------------------
-    def _stream_template(self, settings) -> dict:
+    def _stream_template(self) -> dict:
+        """The layout of the result file (see ResultStream.create)."""
         from .. import io
         from ..streaming import STEP_SERIES
 
@@ -205,7 +204,7 @@ class Run:
     def _output(self, out, settings, *, create, overwrite=False):
         from ..streaming import ResultStream, Schedule, StreamingOutput
 
-        template = self._stream_template(settings)
+        template = self._stream_template()
         stream = ResultStream.create(out, overwrite=overwrite, **template) if create \
             else ResultStream(out)
         settings = {**settings, "setup": self.setup, "parameters": self.parameters}
