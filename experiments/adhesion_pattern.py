@@ -67,14 +67,19 @@ def figures(results, out: Path):
     plt = _pyplot()
     sigma = results[(RATIOS[0], SHIFTS[0])].attrs
     scale = json.loads(sigma["parameters"])["setup"]["active_stress"]  # d = 1 µm
-    fig, axes = plt.subplots(len(SHIFTS), len(RATIOS), figsize=(5.2 * len(RATIOS), 3.4 * len(SHIFTS)),
+    fig, axes = plt.subplots(len(SHIFTS), len(RATIOS),
+                             figsize=(5.2 * len(RATIOS), 3.4 * len(SHIFTS)),
                              constrained_layout=True, squeeze=False)
+    values = np.concatenate([ds.stress_trace.values.ravel() / scale for ds in results.values()])
+    limit = float(np.max(np.abs(np.percentile(values, [0.1, 99.9]))))
     for row, shift in enumerate(SHIFTS):
         for col, ratio in enumerate(RATIOS):
             ds = results[(ratio, shift)]
-            ax = field_map(ds, ax=axes[row, col], scale=scale, scale_label="tr Σ/(σ0 d)")
+            ax = field_map(ds, ax=axes[row, col], scale=scale, scale_label="tr Σ/(σ0 d)",
+                           limits=(-limit, limit))
             ax.set_title(f"$E_N/E_C$ = {ratio:g}, nucleus shift {shift:g} µm", fontsize=10)
-    fig.suptitle("Set-up 2: tr Σ/(σ0 d) on the rectangular adhesion pattern")
+    fig.suptitle("Set-up 2: tr Σ/(σ0 d) on the rectangular adhesion pattern (one colour "
+                 "scale, clipped at the spots)")
     maps = out / "adhesion-pattern_stress-maps.png"
     fig.savefig(maps, dpi=110)
     plt.close(fig)

@@ -19,7 +19,8 @@ def _pyplot():
     return plt
 
 
-def field_map(ds, var="stress_trace", ax=None, scale=None, scale_label=None, cmap="RdBu_r"):
+def field_map(ds, var="stress_trace", ax=None, scale=None, scale_label=None, cmap="RdBu_r",
+              limits=None):
     """A field map with the ρ = ½ and ψ = ½ contours and a colour bar.
 
     Parameters
@@ -32,6 +33,9 @@ def field_map(ds, var="stress_trace", ax=None, scale=None, scale_label=None, cma
         Divide the field by this (e.g. σ0 d to show tr Σ/σ0).
     scale_label : str, optional
         Colour-bar label when ``scale`` is given.
+    limits : (float, float), optional
+        Colour range (after ``scale``), to put several maps on one scale;
+        default: symmetric about 0 when the field changes sign, else its range.
     """
     plt = _pyplot()
     if ax is None:
@@ -40,7 +44,10 @@ def field_map(ds, var="stress_trace", ax=None, scale=None, scale_label=None, cma
     values = field.values / (scale or 1.0)
     x, y = ds["x"].values, ds["y"].values
     limit = np.nanmax(np.abs(values)) or 1.0
-    vmin, vmax = (-limit, limit) if np.nanmin(values) < 0 < np.nanmax(values) else (None, None)
+    if limits is not None:
+        vmin, vmax = limits
+    else:
+        vmin, vmax = (-limit, limit) if np.nanmin(values) < 0 < np.nanmax(values) else (None, None)
     mesh = ax.pcolormesh(x, y, values, shading="auto", cmap=cmap, vmin=vmin, vmax=vmax)
     label = scale_label or f"{field.attrs.get('long_name', var)} [{field.attrs.get('units', '')}]"
     ax.figure.colorbar(mesh, ax=ax, label=label)

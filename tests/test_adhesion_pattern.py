@@ -59,3 +59,11 @@ def test_nucleus_must_fit():
         sc.setups.adhesion_pattern(**{**SMALL, "nucleus_shift": 9.0})
     with pytest.raises(ValueError, match="even"):
         sc.setups.adhesion_pattern(**{**SMALL, "grid": 97})
+
+
+def test_a_nucleus_as_stiff_as_the_cytoplasm_is_invisible(centred):
+    """With E_N = E_C (and f = 0) the nucleus enters nowhere: shifting it
+    changes no edge."""
+    shifted = depths(pattern(nucleus_shift=3.0))
+    for edge, value in depths(centred).items():
+        assert shifted[edge] == pytest.approx(value, abs=2e-3), edge
