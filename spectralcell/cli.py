@@ -127,7 +127,10 @@ def _execute(call, out, png, args) -> int:
 
         save_figure(dataset, png)
         print(f"wrote {png}")
-    for name in ("edge_displacement_error", "equilibrium_cell_radius", "steps", "wall_time"):
+    for name in ("edge_displacement_error", "equilibrium_cell_radius",
+                 "invagination_depth_top", "invagination_depth_left",
+                 "invagination_depth_right", "relaxation_time", "plateau", "fit_r_squared",
+                 "steps", "wall_time"):
         if name in dataset:
             var = dataset[name]
             print(f"  {name} = {float(var):.6g} {var.attrs.get('units', '')}".rstrip())
