@@ -9,6 +9,7 @@ enough to rebuild the run with :func:`spectralcell.setups.from_dataset`).
 
 from __future__ import annotations
 
+import contextlib
 import json
 import os
 import tempfile
@@ -81,12 +82,32 @@ def _umask() -> int:
     return mask
 
 
+@contextlib.contextmanager
+def atomic_path(path):
+    """Write a file atomically: yields a temporary path next to ``path``,
+    which replaces ``path`` (with the usual permissions, not mkstemp's
+    0600) when the block succeeds and is removed when it fails, so a killed
+    or failed write never leaves a half-written ``path``."""
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    handle, temporary = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp",
+                                         dir=path.parent)
+    os.close(handle)
+    try:
+        yield temporary
+        os.chmod(temporary, 0o666 & ~_umask())
+        os.replace(temporary, path)
+    except BaseException:
+        if os.path.exists(temporary):
+            os.remove(temporary)
+        raise
+
+
 def write_netcdf(dataset: xr.Dataset, path, overwrite: bool = False,
                  unlimited_dims=None) -> Path:
     """Write ``dataset`` to ``path`` atomically (temporary file + rename).
 
     ``unlimited_dims`` (names) stay appendable, as in a streamed result.
-
     Raises FileExistsError when ``path`` exists and ``overwrite`` is False,
     so results are never replaced silently; a failed write leaves any
     previous file untouched.
@@ -95,20 +116,10 @@ def write_netcdf(dataset: xr.Dataset, path, overwrite: bool = False,
     if path.exists() and not overwrite:
         raise FileExistsError(f"{path} exists; pass overwrite=True (CLI: --overwrite) "
                               "to replace it")
-    path.parent.mkdir(parents=True, exist_ok=True)
-    handle, temporary = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp",
-                                         dir=path.parent)
-    os.close(handle)
-    try:
-        encoding = {name: {"zlib": True, "complevel": 4}
-                    for name, var in dataset.data_vars.items()
-                    if var.dtype.kind == "f" and var.ndim >= 2}
+    encoding = {name: {"zlib": True, "complevel": 4}
+                for name, var in dataset.data_vars.items()
+                if var.dtype.kind == "f" and var.ndim >= 2}
+    with atomic_path(path) as temporary:
         dataset.to_netcdf(temporary, engine="netcdf4", format="NETCDF4", encoding=encoding,
                           unlimited_dims=[d for d in (unlimited_dims or ()) if d in dataset.dims])
-        os.chmod(temporary, 0o666 & ~_umask())  # mkstemp makes 0600 files
-        os.replace(temporary, path)
-    except BaseException:
-        if os.path.exists(temporary):
-            os.remove(temporary)
-        raise
     return path

@@ -33,8 +33,6 @@ from __future__ import annotations
 import json
 import logging
 import math
-import os
-import tempfile
 import time as _time
 from dataclasses import dataclass
 from pathlib import Path
@@ -127,11 +125,7 @@ class ResultStream:
         if path.exists() and not overwrite:
             raise FileExistsError(f"{path} exists; pass overwrite=True (CLI: --overwrite) "
                                   "to replace it")
-        path.parent.mkdir(parents=True, exist_ok=True)
-        handle, temporary = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp",
-                                             dir=path.parent)
-        os.close(handle)
-        try:
+        with io.atomic_path(path) as temporary:
             with netCDF4.Dataset(temporary, "w", format="NETCDF4") as nc:
                 nc.createDimension("time", None)
                 nc.createDimension("snapshot", None)
@@ -153,12 +147,6 @@ class ResultStream:
                                             complevel=4)
                     var.setncatts({"units": unit, "long_name": f"{long_name}, snapshot"})
                 nc.setncatts({**attrs, "status": "running"})
-            os.chmod(temporary, 0o666 & ~io._umask())
-            os.replace(temporary, path)
-        except BaseException:
-            if os.path.exists(temporary):
-                os.remove(temporary)
-            raise
         return cls(path)
 
     def counts(self) -> tuple[int, int]:
@@ -212,10 +200,7 @@ class ResultStream:
             readable = have[0] >= records and have[1] >= snapshots
         except (OSError, RuntimeError, KeyError):
             readable = False
-        handle, temporary = tempfile.mkstemp(prefix=f".{self.path.name}.", suffix=".tmp",
-                                             dir=self.path.parent)
-        os.close(handle)
-        try:
+        with io.atomic_path(self.path) as temporary:
             if readable:
                 with netCDF4.Dataset(self.path, "r") as source, \
                         netCDF4.Dataset(temporary, "w", format="NETCDF4") as target:
@@ -238,12 +223,6 @@ class ResultStream:
                 with netCDF4.Dataset(temporary, "a") as target:
                     for name, values in fallback_series.items():
                         target.variables[name][:records] = values[:records]
-            os.chmod(temporary, 0o666 & ~io._umask())
-            os.replace(temporary, self.path)
-        except BaseException:
-            if os.path.exists(temporary):
-                os.remove(temporary)
-            raise
 
 
 def _copy_structure(source, target):
@@ -295,18 +274,8 @@ def write_checkpoint(path, state, history, *, run_settings: dict, stream_counts,
              "records": int(stream_counts[0]),
              "snapshots": int(stream_counts[1]), "history": json.dumps(counters),
              "run": json.dumps(run_settings, sort_keys=True, default=io._json_default)}
-    dataset = xr.Dataset(data, attrs=attrs)
-    path = Path(path)
-    handle, temporary = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent)
-    os.close(handle)
-    try:
-        dataset.to_netcdf(temporary, engine="netcdf4", format="NETCDF4")
-        os.chmod(temporary, 0o666 & ~io._umask())
-        os.replace(temporary, path)
-    except BaseException:
-        if os.path.exists(temporary):
-            os.remove(temporary)
-        raise
+    with io.atomic_path(path) as temporary:
+        xr.Dataset(data, attrs=attrs).to_netcdf(temporary, engine="netcdf4", format="NETCDF4")
 
 
 def read_checkpoint(path):

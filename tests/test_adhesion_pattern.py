@@ -4,7 +4,6 @@
 (the reference geometry of MODEL.md is run by experiments/).
 """
 
-import numpy as np
 import pytest
 
 import spectralcell as sc
