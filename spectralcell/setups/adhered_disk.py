@@ -19,9 +19,10 @@ from ..forces import ElasticFoundation
 from ..geometry import PlaneStress
 from ..grid import Grid
 from ..model import Model
-from ..params import SCHEMES, Cell, Material, Numerics
+from ..params import Cell, Material
 from ..stepping import Stepper
-from .base import Parameter, Run, history_variables, resolve_parameters
+from .base import (Parameter, Run, check_interface_width, history_variables,
+                   numerics_from, numerics_parameters, resolve_parameters)
 
 NAME = "adhered-disk"
 
@@ -46,18 +47,9 @@ PARAMETERS = {p.name: p for p in (
     Parameter("suppression", 0.014, "nN·s/µm³", 0.0, None, doc="γ"),
     Parameter("t_end", 20.0, "s", 0.0, None, low_open=True,
               doc="largest simulated time (the run stops at equilibrium)"),
-    Parameter("scheme", "implicit-pcg", choices=SCHEMES,
-              doc="mechanics scheme (semi-implicit: cheaper steps, slower equilibrium)"),
-    Parameter("equilibrium_tolerance", 2e-3, "1", 0.0, 1.0, low_open=True,
-              doc="relative force residual that ends the run"),
-    Parameter("max_phase_change", 0.02, "1", 0.0, 0.5, low_open=True,
-              doc="adaptive-step bound on the advective phase-field change"),
+    *numerics_parameters(2e-3, "relative force residual that ends the run"),
     Parameter("stop_at_equilibrium", 1, "1", 0, 1, integer=True,
               doc="1: end the run at mechanical equilibrium; 0: run to t_end"),
-    Parameter("adaptive", 1, "1", 0, 1, integer=True,
-              doc="1: shorten steps in fast transients (accuracy); 0: fixed dt"),
-    Parameter("fft_backend", "auto", choices=("auto", "pyfftw", "scipy"), doc="FFT library"),
-    Parameter("fft_threads", 1, "1", 1, 256, integer=True, doc="threads per FFT"),
 )}
 
 DIAGNOSTIC_UNITS = {
@@ -97,12 +89,7 @@ def adhered_disk(**parameters) -> Run:
     p = resolve_parameters(NAME, PARAMETERS, parameters)
     grid = Grid.square(p["grid"], p["domain_size"])
     width = p["interface_width"]
-    if width < 2 * grid.spacing:
-        raise ValueError(
-            f"interface_width = {width} µm is below two grid spacings (2Δx = "
-            f"{2 * grid.spacing:.4g} µm at grid = {p['grid']} over {p['domain_size']} µm): "
-            f"use interface_width >= {2 * grid.spacing:.4g} µm or grid >= "
-            f"{int(np.ceil(2 * p['domain_size'] / width / 2) * 2)}")
+    check_interface_width(width, grid, p["grid"], p["domain_size"])
     radius = p["cell_radius"]
     margin = 4 * width + 2.0
     if radius + margin > p["domain_size"] / 2:
@@ -123,10 +110,7 @@ def adhered_disk(**parameters) -> Run:
                                  p["poisson_ratio"]),
                 active_stress=p["active_stress"], nucleus_contraction=p["f"],
                 friction=p["friction"], suppression=p["suppression"], interface_width=width)
-    numerics = Numerics(dt=p["dt"], scheme=p["scheme"],
-                        equilibrium_tolerance=p["equilibrium_tolerance"],
-                        max_phase_change=p["max_phase_change"], adaptive=p["adaptive"],
-                        fft_backend=p["fft_backend"], fft_threads=p["fft_threads"])
+    numerics = numerics_from(p)
     ring_radius = p["ring_radius_ratio"] * radius
     if ring_radius > 0:
         adhesion_width = shapes.edge_width(width, 0.25, cell.diffusion)

@@ -26,10 +26,11 @@ from ..forces import ElasticFoundation
 from ..geometry import PlaneStress
 from ..grid import Grid
 from ..model import Model
-from ..params import SCHEMES, Cell, Material, Numerics
+from ..params import Cell, Material
 from ..protocols import ReplaceAdhesion, Stage
 from ..stepping import Stepper
-from .base import Parameter, Run, history_variables, resolve_parameters
+from .base import (Parameter, Run, check_interface_width, history_variables,
+                   numerics_from, numerics_parameters, resolve_parameters)
 
 NAME = "adhesion-failure"
 
@@ -52,23 +53,11 @@ PARAMETERS = {p.name: p for p in (
     Parameter("cytoplasm_modulus", 1.0, "kPa", 0.0, None, low_open=True, doc="E_C"),
     Parameter("poisson_ratio", 0.5, "1", -1.0, 0.5, low_open=True, doc="ν_C = ν_N"),
     Parameter("suppression", 0.014, "nN·s/µm³", 0.0, None, doc="γ"),
-    Parameter("contraction_time", 20.0, "s", 0.0, None, low_open=True,
+    Parameter("contraction_duration", 20.0, "s", 0.0, None, low_open=True,
               doc="longest time of the contraction stage (it ends at equilibrium)"),
-    Parameter("relaxation_time", 20.0, "s", 0.0, None, low_open=True,
+    Parameter("relaxation_duration", 20.0, "s", 0.0, None, low_open=True,
               doc="longest time of the relaxation after the removal (ends at equilibrium)"),
-    Parameter("scheme", "implicit-pcg", choices=SCHEMES, doc="mechanics scheme"),
-    Parameter("equilibrium_tolerance", 1e-3, "1", 0.0, 1.0, low_open=True,
-              doc="relative force residual that ends each stage"),
-    Parameter("max_phase_change", 0.02, "1", 0.0, 0.5, low_open=True,
-              doc="adaptive-step bound on the advective phase-field change"),
-    Parameter("adaptive", 1, "1", 0, 1, integer=True,
-              doc="1: shorten steps in fast transients; 0: fixed dt"),
-    Parameter("error_tolerance", 0.0, "1", 0.0, 1.0,
-              doc="with adaptive: relative local time error per step (0: no error control)"),
-    Parameter("time_order", 2, "1", 1, 2, integer=True,
-              doc="mechanics time stepping: 1 backward Euler, 2 BDF2 (implicit-pcg)"),
-    Parameter("fft_backend", "auto", choices=("auto", "pyfftw", "scipy"), doc="FFT library"),
-    Parameter("fft_threads", 1, "1", 1, 256, integer=True, doc="threads per FFT"),
+    *numerics_parameters(1e-3, "relative force residual that ends each stage"),
 )}
 
 DIAGNOSTIC_UNITS = {
@@ -103,12 +92,7 @@ def adhesion_failure(**parameters) -> Run:
     p = resolve_parameters(NAME, PARAMETERS, parameters)
     grid = Grid.square(p["grid"], p["domain_size"])
     width = p["interface_width"]
-    if width < 2 * grid.spacing:
-        raise ValueError(
-            f"interface_width = {width} µm is below two grid spacings (2Δx = "
-            f"{2 * grid.spacing:.4g} µm at grid = {p['grid']} over {p['domain_size']} µm): "
-            f"use interface_width >= {2 * grid.spacing:.4g} µm or grid >= "
-            f"{int(np.ceil(2 * p['domain_size'] / width / 2) * 2)}")
+    check_interface_width(width, grid, p["grid"], p["domain_size"])
     edge = p["hexagon_edge"]
     margin = 4 * width + p["spot_radius"]
     if edge + margin > p["domain_size"] / 2:
@@ -125,11 +109,7 @@ def adhesion_failure(**parameters) -> Run:
                                  p["poisson_ratio"]),
                 active_stress=p["active_stress"], friction=p["friction"],
                 suppression=p["suppression"], interface_width=width)
-    numerics = Numerics(dt=p["dt"], scheme=p["scheme"],
-                        equilibrium_tolerance=p["equilibrium_tolerance"],
-                        max_phase_change=p["max_phase_change"], adaptive=p["adaptive"],
-                        error_tolerance=p["error_tolerance"], time_order=p["time_order"],
-                        fft_backend=p["fft_backend"], fft_threads=p["fft_threads"])
+    numerics = numerics_from(p)
     adhesion_width = shapes.edge_width(width, 0.25, cell.diffusion)
     centers = spot_centers(edge)
 
@@ -149,8 +129,8 @@ def adhesion_failure(**parameters) -> Run:
     removal = ReplaceAdhesion(adhesion_of(centers[1:]), {
         "spots": len(centers) - 1, "removed_spot": list(centers[0]),
         "spot_radius": p["spot_radius"], "adhesion_edge_width": adhesion_width})
-    stages = (Stage("contraction", p["contraction_time"]),
-              Stage("relaxation", p["relaxation_time"], changes=(removal,)))
+    stages = (Stage("contraction", p["contraction_duration"]),
+              Stage("relaxation", p["relaxation_duration"], changes=(removal,)))
 
     def nucleus_mean_stress(s):
         trace = model.stress_trace(s.rho, s.psi, s.displacement)
@@ -162,7 +142,7 @@ def adhesion_failure(**parameters) -> Run:
         "nucleus_mean_stress": nucleus_mean_stress,
         "cell_volume": lambda s: diagnostics.cell_volume(s.rho, grid, geometry),
     }
-    return Run(NAME, p, model, stepper, state, p["contraction_time"] + p["relaxation_time"],
+    return Run(NAME, p, model, stepper, state, p["contraction_duration"] + p["relaxation_duration"],
                True, _postprocess,
                title=f"Failure of a focal adhesion, E_N/E_C = {p['stiffness_ratio']:g}, "
                      f"ξ = {p['friction']:g} nN·s/µm³",

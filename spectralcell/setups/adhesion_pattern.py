@@ -19,9 +19,10 @@ from ..forces import ElasticFoundation
 from ..geometry import PlaneStress
 from ..grid import Grid
 from ..model import Model
-from ..params import SCHEMES, Cell, Material, Numerics
+from ..params import Cell, Material
 from ..stepping import Stepper
-from .base import Parameter, Run, history_variables, resolve_parameters
+from .base import (Parameter, Run, check_interface_width, history_variables,
+                   numerics_from, numerics_parameters, resolve_parameters)
 
 NAME = "adhesion-pattern"
 
@@ -47,15 +48,7 @@ PARAMETERS = {p.name: p for p in (
     Parameter("suppression", 0.014, "nN·s/µm³", 0.0, None, doc="γ"),
     Parameter("t_end", 20.0, "s", 0.0, None, low_open=True,
               doc="largest simulated time (the run stops at equilibrium)"),
-    Parameter("scheme", "implicit-pcg", choices=SCHEMES, doc="mechanics scheme"),
-    Parameter("equilibrium_tolerance", 2e-3, "1", 0.0, 1.0, low_open=True,
-              doc="relative force residual that ends the run"),
-    Parameter("max_phase_change", 0.02, "1", 0.0, 0.5, low_open=True,
-              doc="adaptive-step bound on the advective phase-field change"),
-    Parameter("adaptive", 1, "1", 0, 1, integer=True,
-              doc="1: shorten steps in fast transients; 0: fixed dt"),
-    Parameter("fft_backend", "auto", choices=("auto", "pyfftw", "scipy"), doc="FFT library"),
-    Parameter("fft_threads", 1, "1", 1, 256, integer=True, doc="threads per FFT"),
+    *numerics_parameters(2e-3, "relative force residual that ends the run"),
 )}
 
 DIAGNOSTIC_UNITS = {
@@ -87,12 +80,7 @@ def adhesion_pattern(**parameters) -> Run:
     length = p["domain_width"]
     grid = Grid((p["grid"] // 2, p["grid"]), (length / 2, length))
     width = p["interface_width"]
-    if width < 2 * grid.spacing:
-        raise ValueError(
-            f"interface_width = {width} µm is below two grid spacings (2Δx = "
-            f"{2 * grid.spacing:.4g} µm at grid = {p['grid']} over {length} µm): "
-            f"use interface_width >= {2 * grid.spacing:.4g} µm or grid >= "
-            f"{int(np.ceil(2 * length / width / 2) * 2)}")
+    check_interface_width(width, grid, p["grid"], length)
     half_width, half_height = p["cell_width"] / 2, p["cell_height"] / 2
     margin = 4 * width + p["spot_radius"]
     if half_width + margin > length / 2 or half_height + margin > length / 4:
@@ -110,10 +98,7 @@ def adhesion_pattern(**parameters) -> Run:
                                  p["poisson_ratio"]),
                 active_stress=p["active_stress"], friction=p["friction"],
                 suppression=p["suppression"], interface_width=width)
-    numerics = Numerics(dt=p["dt"], scheme=p["scheme"],
-                        equilibrium_tolerance=p["equilibrium_tolerance"],
-                        max_phase_change=p["max_phase_change"], adaptive=p["adaptive"],
-                        fft_backend=p["fft_backend"], fft_threads=p["fft_threads"])
+    numerics = numerics_from(p)
     corners = shapes.rectangle_vertices(p["cell_width"], p["cell_height"])
     adhesion_width = shapes.edge_width(width, 0.25, cell.diffusion)
     adhesion = ElasticFoundation(

@@ -60,6 +60,51 @@ class Parameter:
         return f"{self.name} = {self.default}{unit}  ({allowed}) {self.doc}".rstrip()
 
 
+def numerics_parameters(equilibrium_tolerance: float, tolerance_doc: str) -> tuple:
+    """The numerical parameters every set-up declares (Numerics, see
+    :class:`spectralcell.params.Numerics`), with the set-up's default
+    equilibrium tolerance."""
+    from ..params import SCHEMES
+
+    return (
+        Parameter("scheme", "implicit-pcg", choices=SCHEMES,
+                  doc="mechanics scheme (semi-implicit: cheaper steps, slower equilibrium)"),
+        Parameter("equilibrium_tolerance", equilibrium_tolerance, "1", 0.0, 1.0,
+                  low_open=True, doc=tolerance_doc),
+        Parameter("max_phase_change", 0.02, "1", 0.0, 0.5, low_open=True,
+                  doc="adaptive-step bound on the advective phase-field change"),
+        Parameter("adaptive", 1, "1", 0, 1, integer=True,
+                  doc="1: shorten steps in fast transients (accuracy); 0: fixed dt"),
+        Parameter("error_tolerance", 0.0, "1", 0.0, 1.0,
+                  doc="with adaptive: relative local time error per step (0: no error control)"),
+        Parameter("time_order", 2, "1", 1, 2, integer=True,
+                  doc="mechanics time stepping: 1 backward Euler, 2 BDF2 (implicit-pcg)"),
+        Parameter("fft_backend", "auto", choices=("auto", "pyfftw", "scipy"), doc="FFT library"),
+        Parameter("fft_threads", 1, "1", 1, 256, integer=True, doc="threads per FFT"),
+    )
+
+
+def numerics_from(p: dict):
+    """The :class:`~spectralcell.params.Numerics` of resolved set-up parameters."""
+    from ..params import Numerics
+
+    return Numerics(dt=p["dt"], scheme=p["scheme"],
+                    equilibrium_tolerance=p["equilibrium_tolerance"],
+                    max_phase_change=p["max_phase_change"], adaptive=p["adaptive"],
+                    error_tolerance=p["error_tolerance"], time_order=p["time_order"],
+                    fft_backend=p["fft_backend"], fft_threads=p["fft_threads"])
+
+
+def check_interface_width(width: float, grid, points: int, length: float):
+    """ValueError unless w ≥ 2Δx, naming the width and grid that would do."""
+    if width < 2 * grid.spacing:
+        raise ValueError(
+            f"interface_width = {width} µm is below two grid spacings (2Δx = "
+            f"{2 * grid.spacing:.4g} µm at grid = {points} over {length} µm): "
+            f"use interface_width >= {2 * grid.spacing:.4g} µm or grid >= "
+            f"{int(np.ceil(2 * length / width / 2) * 2)}")
+
+
 def resolve_parameters(setup: str, declared: dict[str, Parameter], given: dict) -> dict:
     """Defaults updated by ``given``; unknown names and bad values raise ValueError."""
     unknown = sorted(set(given) - set(declared))
