@@ -142,8 +142,8 @@ def adhesion_failure(**parameters) -> Run:
         "nucleus_mean_stress": nucleus_mean_stress,
         "cell_volume": lambda s: diagnostics.cell_volume(s.rho, grid, geometry),
     }
-    return Run(NAME, p, model, stepper, state, p["contraction_duration"] + p["relaxation_duration"],
-               True, _postprocess,
+    t_end = p["contraction_duration"] + p["relaxation_duration"]
+    return Run(NAME, p, model, stepper, state, t_end, True, _postprocess,
                title=f"Failure of a focal adhesion, E_N/E_C = {p['stiffness_ratio']:g}, "
                      f"ξ = {p['friction']:g} nN·s/µm³",
                diagnostics=series, diagnostic_units=DIAGNOSTIC_UNITS, stages=stages)
