@@ -345,7 +345,7 @@ class StreamingOutput:
         if self.snapshot_count:
             with netCDF4.Dataset(stream.path, "r") as nc:
                 self.last_snapshot_time = float(nc.variables["snapshot_time"][-1])
-        self._last_flush = self._last_checkpoint = _time.monotonic()
+        self._last_flush = self._last_checkpoint = self._last_snapshot = _time.monotonic()
         self._previous_time = None
 
     def snapshot_fields(self, state) -> dict:
@@ -357,6 +357,7 @@ class StreamingOutput:
     def _snapshot(self, state):
         self.pending_snapshots.append((state.time, self.snapshot_fields(state)))
         self.last_snapshot_time = state.time
+        self._last_snapshot = _time.monotonic()
 
     # -- called by integrate() ----------------------------------------------
     def start(self, state):
@@ -375,7 +376,7 @@ class StreamingOutput:
         now = _time.monotonic()
         previous, self._previous_time = self._previous_time, state.time
         if self.snapshot_schedule is not None and self.snapshot_schedule.due(
-                history.steps, previous, state.time, 0.0):
+                history.steps, previous, state.time, now - self._last_snapshot):
             self._snapshot(state)
         if self.flush_schedule.due(history.steps, previous, state.time, now - self._last_flush):
             self.flush()
