@@ -119,7 +119,7 @@ def _command(*arguments):
 RUN_ARGUMENTS = ["run", "adhered-disk", "--grid", "64", "--no-png", "--no-progress",
                  "--set", "domain_size=34", "--set", "cell_radius=8",
                  "--set", "interface_width=1.2", "--set", "scheme=semi-implicit",
-                 "--set", "stop_at_equilibrium=0", "--set", "dt=0.005", "--set", "t_end=1.5",
+                 "--set", "stop_at_equilibrium=0", "--set", "dt=0.005", "--set", "t_end=3",
                  "--checkpoint-every-steps", "7", "--snapshot-every-steps", "50"]
 
 
@@ -154,7 +154,7 @@ def test_killed_and_resumed_run_equals_uninterrupted_run(tmp_path, arguments, st
     deadline = time.monotonic() + 120
     while _stage_of(checkpoint_path(killed)) < stage and time.monotonic() < deadline:
         time.sleep(0.01)
-    time.sleep(np.random.default_rng(11).uniform(0.05, 0.4))
+    time.sleep(np.random.default_rng(11).uniform(0.02, 0.25))
     assert process.poll() is None, "the run finished before it could be killed"
     os.kill(process.pid, signal.SIGKILL)
     process.wait()
