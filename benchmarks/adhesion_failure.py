@@ -2,7 +2,7 @@
 error-controlled adaptive steps. One line of JSON.
 
     python benchmarks/adhesion_failure.py [--geometry small|reference] [--grid N]
-        [--tolerance 1e-3] [--dt-max 0.1]
+        [--tolerance 3e-3] [--dt-max 0.1]
 
 Both runs contract to equilibrium, remove the right-most spot and relax to
 the new equilibrium (MODEL.md set-up 3). ``reference``: fixed dt = 10⁻³ s
@@ -47,7 +47,7 @@ def main(argv=None):
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--geometry", choices=("small", "reference"), default="small")
     parser.add_argument("--grid", type=int)
-    parser.add_argument("--tolerance", type=float, default=1e-3)
+    parser.add_argument("--tolerance", type=float, default=3e-3)
     parser.add_argument("--dt-max", type=float, default=0.1)
     args = parser.parse_args(argv)
     base = dict(SMALL) if args.geometry == "small" else {"grid": 256}
