@@ -26,8 +26,9 @@ Both compute the unnormalised forward transform and the normalised inverse
 from __future__ import annotations
 
 import logging
+import base64
+import json
 import os
-import pickle
 import tempfile
 import threading
 from pathlib import Path
@@ -83,9 +84,9 @@ def _load_wisdom_file():
     if path is None or not path.exists():
         return
     try:
-        parts = pickle.loads(path.read_bytes())
-        import_wisdom(tuple(parts))
-    except Exception as error:  # a damaged file only costs planning time
+        stored = json.loads(path.read_text())
+        import_wisdom(tuple(base64.b64decode(part) for part in stored["fftw_wisdom"]))
+    except Exception as error:  # a damaged or foreign file only costs planning time
         logger.warning("ignoring FFTW wisdom file %s: %s", path, error)
 
 
@@ -97,8 +98,9 @@ def _save_wisdom_file():
     try:
         path.parent.mkdir(parents=True, exist_ok=True)
         handle, temporary = tempfile.mkstemp(prefix=f".{path.name}.", dir=path.parent)
-        with os.fdopen(handle, "wb") as out:
-            pickle.dump(export_wisdom(), out)
+        with os.fdopen(handle, "w") as out:  # plain JSON: no pickle is ever read back
+            json.dump({"fftw_wisdom": [base64.b64encode(part).decode("ascii")
+                                       for part in export_wisdom()]}, out)
         os.replace(temporary, path)
     except OSError as error:
         logger.warning("could not save FFTW wisdom to %s: %s", path, error)

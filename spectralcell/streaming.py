@@ -30,6 +30,7 @@ finished run can be extended: ``resume(OUT, t_end=...)``.
 
 from __future__ import annotations
 
+import hashlib
 import json
 import logging
 import math
@@ -247,6 +248,23 @@ def _copy_structure(source, target):
 # -- checkpoints ------------------------------------------------------------------
 
 
+#: format of the checkpoint files this version writes and reads
+CHECKPOINT_VERSION = 1
+
+
+def _checksum(dataset) -> str:
+    """SHA-256 of a checkpoint's arrays and attributes (but the checksum itself)."""
+    digest = hashlib.sha256()
+    for name in sorted(dataset.data_vars):
+        values = np.ascontiguousarray(dataset[name].values)
+        digest.update(name.encode())
+        digest.update(str(values.shape).encode())
+        digest.update(values.astype(float).tobytes())
+    attrs = {k: v for k, v in dataset.attrs.items() if k != "checksum"}
+    digest.update(json.dumps(attrs, sort_keys=True, default=io._json_default).encode())
+    return digest.hexdigest()
+
+
 def checkpoint_path(result_path) -> Path:
     """The checkpoint of a result file: ``OUT.checkpoint``."""
     result_path = Path(result_path)
@@ -269,13 +287,16 @@ def write_checkpoint(path, state, history, *, run_settings: dict, stream_counts,
     counters = {"steps": history.steps, "ffts": history.ffts,
                 "converged": int(history.converged),
                 "final_residual": float(history.final_residual)}
-    attrs = {"spectralcell_checkpoint": 1, "time": float(state.time), "step": int(state.step),
+    attrs = {"spectralcell_checkpoint": CHECKPOINT_VERSION, "time": float(state.time),
+             "step": int(state.step),
              "dt": float(state.dt), "previous_dt": float(state.previous_dt),
              "records": int(stream_counts[0]),
              "snapshots": int(stream_counts[1]), "history": json.dumps(counters),
              "run": json.dumps(run_settings, sort_keys=True, default=io._json_default)}
+    dataset = xr.Dataset(data, attrs=attrs)
+    dataset.attrs["checksum"] = _checksum(dataset)
     with io.atomic_path(path) as temporary:
-        xr.Dataset(data, attrs=attrs).to_netcdf(temporary, engine="netcdf4", format="NETCDF4")
+        dataset.to_netcdf(temporary, engine="netcdf4", format="NETCDF4")
 
 
 def read_checkpoint(path):
@@ -286,10 +307,21 @@ def read_checkpoint(path):
     if not path.exists():
         raise FileNotFoundError(f"no checkpoint {path}: only runs started with an output "
                                 "file (and a checkpoint schedule) can be resumed")
-    with xr.open_dataset(path, engine="netcdf4") as ds:
-        ds = ds.load()
-    if "spectralcell_checkpoint" not in ds.attrs:
+    try:
+        with xr.open_dataset(path, engine="netcdf4") as ds:
+            ds = ds.load()
+    except (OSError, ValueError, RuntimeError) as error:
+        raise ValueError(f"{path} cannot be read as a checkpoint (damaged or truncated?): "
+                         f"{error}") from error
+    version = ds.attrs.get("spectralcell_checkpoint")
+    if version is None:
         raise ValueError(f"{path} is not a spectralcell checkpoint")
+    if int(version) != CHECKPOINT_VERSION:
+        raise ValueError(f"{path} is a checkpoint of format {version}; this spectralcell "
+                         f"reads format {CHECKPOINT_VERSION}")
+    if ds.attrs.get("checksum") != _checksum(ds):
+        raise ValueError(f"{path} is damaged: its checksum does not match its contents; "
+                         "resume from another copy or start the run again")
 
     def spectrum(name):
         if f"{name}_real" not in ds:

@@ -212,3 +212,23 @@ def test_cli_resume_without_checkpoint_exits_2(tmp_path, capsys):
     assert main(["run", "adhered-disk", "--checkpoint-every-steps", "0",
                  "--out", str(tmp_path / "x.nc")]) == 2
     assert "steps" in capsys.readouterr().err
+
+
+def test_damaged_or_foreign_checkpoint_is_refused(tmp_path):
+    """A checkpoint whose contents were altered, or a file that is not one,
+    is refused with a clear message instead of being resumed from."""
+    out = tmp_path / "run.nc"
+    sc.setups.adhered_disk(**SMALL, t_end=0.01).execute(progress=False, out=out,
+                                                        checkpoints=Schedule(steps=1))
+    checkpoint = checkpoint_path(out)
+    read_checkpoint(checkpoint)  # intact
+    with netCDF4.Dataset(checkpoint, "a") as nc:
+        nc.variables["rho"][3, 4] = 0.25
+    with pytest.raises(ValueError, match="damaged"):
+        read_checkpoint(checkpoint)
+    with pytest.raises(ValueError, match="not a spectralcell checkpoint"):
+        read_checkpoint(out)            # a result file, not a checkpoint
+    truncated = tmp_path / "short.checkpoint"
+    truncated.write_bytes(checkpoint.read_bytes()[:2000])
+    with pytest.raises(ValueError, match="cannot be read as a checkpoint"):
+        read_checkpoint(truncated)
