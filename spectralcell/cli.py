@@ -148,10 +148,15 @@ def _command_resume(args) -> int:
         raise UsageError(f"--t-end = {args.t_end} s must be > 0")
     print(f"resuming {out}", file=sys.stderr)
     checkpoints, snapshots = _schedules(args)
-    return _execute(lambda progress: setups.resume(out, t_end=args.t_end, progress=progress,
-                                                   snapshots=snapshots,
-                                                   checkpoints=checkpoints),
-                    out, png, args)
+
+    def resume(progress):
+        try:
+            return setups.resume(out, t_end=args.t_end, progress=progress,
+                                 snapshots=snapshots, checkpoints=checkpoints)
+        except (ValueError, OSError) as error:  # a damaged, foreign or unreadable file
+            raise UsageError(str(error)) from None
+
+    return _execute(resume, out, png, args)
 
 
 def _schedule_options(parser, default_note=""):

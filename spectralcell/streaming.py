@@ -248,8 +248,9 @@ def _copy_structure(source, target):
 # -- checkpoints ------------------------------------------------------------------
 
 
-#: format of the checkpoint files this version writes and reads
-CHECKPOINT_VERSION = 1
+#: format of the checkpoint files this version writes (2: with a checksum;
+#: format 1, written before checksums existed, is still read)
+CHECKPOINT_VERSION = 2
 
 
 def _checksum(dataset) -> str:
@@ -316,10 +317,13 @@ def read_checkpoint(path):
     version = ds.attrs.get("spectralcell_checkpoint")
     if version is None:
         raise ValueError(f"{path} is not a spectralcell checkpoint")
-    if int(version) != CHECKPOINT_VERSION:
+    if int(version) not in (1, CHECKPOINT_VERSION):
         raise ValueError(f"{path} is a checkpoint of format {version}; this spectralcell "
-                         f"reads format {CHECKPOINT_VERSION}")
-    if ds.attrs.get("checksum") != _checksum(ds):
+                         f"reads formats 1 and {CHECKPOINT_VERSION}")
+    if int(version) == 1:
+        logger.warning("%s has checkpoint format 1, which has no checksum: its contents "
+                       "cannot be verified", path)
+    elif ds.attrs.get("checksum") != _checksum(ds):
         raise ValueError(f"{path} is damaged: its checksum does not match its contents; "
                          "resume from another copy or start the run again")
 

@@ -228,6 +228,9 @@ def test_damaged_or_foreign_checkpoint_is_refused(tmp_path):
         read_checkpoint(checkpoint)
     with pytest.raises(ValueError, match="not a spectralcell checkpoint"):
         read_checkpoint(out)            # a result file, not a checkpoint
+    from spectralcell.cli import main
+
+    assert main(["resume", str(out), "--no-png"]) == 2  # a clear message, no traceback
     truncated = tmp_path / "short.checkpoint"
     truncated.write_bytes(checkpoint.read_bytes()[:2000])
     with pytest.raises(ValueError, match="cannot be read as a checkpoint"):

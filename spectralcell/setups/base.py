@@ -200,15 +200,19 @@ class Run:
         output = self._output(Path(out), settings, create=True, overwrite=overwrite)
         return self._integrate_and_postprocess(progress, output, None)
 
-    def resume(self, out, progress=None, *, snapshots=None, checkpoints=None, flush=None):
+    def resume(self, out, progress=None, *, snapshots=None, checkpoints=None, flush=None,
+               checkpoint=None):
         """Continue a run streamed to ``out`` from its checkpoint (see
         :func:`resume`, which also rebuilds the Run). Schedules given here
-        replace those of the checkpoint from now on."""
+        replace those of the checkpoint from now on; ``checkpoint`` is what
+        :func:`~spectralcell.streaming.read_checkpoint` returned, if read already."""
         from ..stepping import History
         from ..streaming import ResultStream, checkpoint_path, read_checkpoint
 
         out = Path(out)
-        state, counters, settings, counts, series = read_checkpoint(checkpoint_path(out))
+        if checkpoint is None:
+            checkpoint = read_checkpoint(checkpoint_path(out))
+        state, counters, settings, counts, series = checkpoint
         settings = {**settings, "t_end": self.t_end}
         for name, schedule in (("snapshots", snapshots), ("checkpoints", checkpoints),
                                ("flush", flush)):
@@ -371,14 +375,15 @@ def resume(out, *, t_end=None, progress=None, snapshots=None, checkpoints=None, 
     from . import get
     from ..streaming import checkpoint_path, read_checkpoint
 
-    _, _, settings, _, _ = read_checkpoint(checkpoint_path(out))
+    checkpoint = read_checkpoint(checkpoint_path(out))
+    settings = checkpoint[2]
     run = get(settings["setup"])(**settings["parameters"])
     if t_end is not None:
         run.t_end = check_number("t_end", t_end, "s", 0.0, None, low_open=True)
     else:
         run.t_end = settings["t_end"]
     return run.resume(out, progress=progress, snapshots=snapshots, checkpoints=checkpoints,
-                      flush=flush)
+                      flush=flush, checkpoint=checkpoint)
 
 
 class RunFailed(RuntimeError):
