@@ -19,10 +19,10 @@ from ..forces import ElasticFoundation
 from ..geometry import PlaneStress
 from ..grid import Grid
 from ..model import Model
-from ..params import Cell, Material
 from ..stepping import Stepper
-from .base import (Parameter, Run, check_interface_width, history_variables,
-                   numerics_from, numerics_parameters, resolve_parameters)
+from .base import (Parameter, Run, cell_from, check_interface_width, history_variables,
+                   material_parameters, numerics_from, numerics_parameters,
+                   resolve_parameters)
 
 NAME = "adhered-disk"
 
@@ -41,12 +41,9 @@ PARAMETERS = {p.name: p for p in (
     Parameter("cell_radius", 12.5, "µm", 0.0, None, low_open=True, doc="R_C"),
     Parameter("domain_size", 50.0, "µm", 0.0, None, low_open=True, doc="side of the domain"),
     Parameter("adhesion", 0.8, "nN/µm³", 0.0, None, doc="Y0"),
-    Parameter("cytoplasm_modulus", 1.0, "kPa", 0.0, None, low_open=True, doc="E_C"),
-    Parameter("poisson_ratio", 0.5, "1", -1.0, 0.5, low_open=True, doc="ν_C = ν_N"),
-    Parameter("friction", 0.004, "nN·s/µm³", 0.0, None, low_open=True, doc="ξ"),
-    Parameter("suppression", 0.014, "nN·s/µm³", 0.0, None, doc="γ"),
     Parameter("t_end", 20.0, "s", 0.0, None, low_open=True,
               doc="largest simulated time (the run stops at equilibrium)"),
+    *material_parameters(),
     *numerics_parameters(2e-3, "relative force residual that ends the run"),
     Parameter("stop_at_equilibrium", 1, "1", 0, 1, integer=True,
               doc="1: end the run at mechanical equilibrium; 0: run to t_end"),
@@ -105,11 +102,7 @@ def adhered_disk(**parameters) -> Run:
             f"({radius:g} µm): the nucleus must lie inside the cell, "
             f"nucleus_radius_ratio <= {1 - 2 * width / radius:.4g}")
     geometry = PlaneStress()
-    cell = Cell(cytoplasm=Material(p["cytoplasm_modulus"], p["poisson_ratio"]),
-                nucleus=Material(p["cytoplasm_modulus"] * p["stiffness_ratio"],
-                                 p["poisson_ratio"]),
-                active_stress=p["active_stress"], nucleus_contraction=p["f"],
-                friction=p["friction"], suppression=p["suppression"], interface_width=width)
+    cell = cell_from(p, nucleus_contraction=p["f"])
     numerics = numerics_from(p)
     ring_radius = p["ring_radius_ratio"] * radius
     if ring_radius > 0:

@@ -26,16 +26,15 @@ from ..forces import ElasticFoundation
 from ..geometry import PlaneStress
 from ..grid import Grid
 from ..model import Model
-from ..params import Cell, Material
 from ..protocols import ReplaceAdhesion, Stage
 from ..stepping import Stepper
-from .base import (Parameter, Run, check_interface_width, history_variables,
-                   numerics_from, numerics_parameters, resolve_parameters)
+from .base import (Parameter, Run, cell_from, check_interface_width, history_variables,
+                   material_parameters, numerics_from, numerics_parameters,
+                   resolve_parameters)
 
 NAME = "adhesion-failure"
 
 PARAMETERS = {p.name: p for p in (
-    Parameter("friction", 0.004, "nN·s/µm³", 0.0, None, low_open=True, doc="ξ"),
     Parameter("stiffness_ratio", 10.0, "1", 0.0, None, low_open=True, doc="E_N/E_C"),
     Parameter("grid", 256, "1", 16, 8192, integer=True,
               doc="grid points per side (MODEL.md: 512)"),
@@ -50,13 +49,11 @@ PARAMETERS = {p.name: p for p in (
               doc="radius of the adhesion spots at the corners"),
     Parameter("spot_adhesion", 16.0, "nN/µm³", 0.0, None, low_open=True, doc="Y0 of the spots"),
     Parameter("domain_size", 50.0, "µm", 0.0, None, low_open=True, doc="side of the domain"),
-    Parameter("cytoplasm_modulus", 1.0, "kPa", 0.0, None, low_open=True, doc="E_C"),
-    Parameter("poisson_ratio", 0.5, "1", -1.0, 0.5, low_open=True, doc="ν_C = ν_N"),
-    Parameter("suppression", 0.014, "nN·s/µm³", 0.0, None, doc="γ"),
     Parameter("contraction_duration", 20.0, "s", 0.0, None, low_open=True,
               doc="longest time of the contraction stage (it ends at equilibrium)"),
     Parameter("relaxation_duration", 20.0, "s", 0.0, None, low_open=True,
               doc="longest time of the relaxation after the removal (ends at equilibrium)"),
+    *material_parameters(),
     *numerics_parameters(1e-3, "relative force residual that ends each stage"),
 )}
 
@@ -104,11 +101,7 @@ def adhesion_failure(**parameters) -> Run:
         raise ValueError(f"nucleus_radius = {p['nucleus_radius']} µm: the nucleus must lie "
                          f"inside the hexagon (inradius {inradius:.4g} µm) by 2w, "
                          f"nucleus_radius <= {inradius - 2 * width:.4g} µm")
-    cell = Cell(cytoplasm=Material(p["cytoplasm_modulus"], p["poisson_ratio"]),
-                nucleus=Material(p["cytoplasm_modulus"] * p["stiffness_ratio"],
-                                 p["poisson_ratio"]),
-                active_stress=p["active_stress"], friction=p["friction"],
-                suppression=p["suppression"], interface_width=width)
+    cell = cell_from(p)
     numerics = numerics_from(p)
     adhesion_width = shapes.edge_width(width, 0.25, cell.diffusion)
     centers = spot_centers(edge)

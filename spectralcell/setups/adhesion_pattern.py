@@ -19,10 +19,10 @@ from ..forces import ElasticFoundation
 from ..geometry import PlaneStress
 from ..grid import Grid
 from ..model import Model
-from ..params import Cell, Material
 from ..stepping import Stepper
-from .base import (Parameter, Run, check_interface_width, history_variables,
-                   numerics_from, numerics_parameters, resolve_parameters)
+from .base import (Parameter, Run, cell_from, check_interface_width, history_variables,
+                   material_parameters, numerics_from, numerics_parameters,
+                   resolve_parameters)
 
 NAME = "adhesion-pattern"
 
@@ -42,12 +42,9 @@ PARAMETERS = {p.name: p for p in (
     Parameter("spot_radius", 1.15, "µm", 0.0, None, low_open=True, doc="radius of the spots"),
     Parameter("spot_adhesion", 16.0, "nN/µm³", 0.0, None, low_open=True, doc="Y0 of the spots"),
     Parameter("domain_width", 50.0, "µm", 0.0, None, low_open=True, doc="domain length (x)"),
-    Parameter("cytoplasm_modulus", 1.0, "kPa", 0.0, None, low_open=True, doc="E_C"),
-    Parameter("poisson_ratio", 0.5, "1", -1.0, 0.5, low_open=True, doc="ν_C = ν_N"),
-    Parameter("friction", 0.004, "nN·s/µm³", 0.0, None, low_open=True, doc="ξ"),
-    Parameter("suppression", 0.014, "nN·s/µm³", 0.0, None, doc="γ"),
     Parameter("t_end", 20.0, "s", 0.0, None, low_open=True,
               doc="largest simulated time (the run stops at equilibrium)"),
+    *material_parameters(),
     *numerics_parameters(2e-3, "relative force residual that ends the run"),
 )}
 
@@ -93,11 +90,7 @@ def adhesion_pattern(**parameters) -> Run:
                          f"{p['nucleus_shift']} µm: the nucleus must lie inside the cell by "
                          f"2w (|shift| + R_N + 2w <= {half_width:g} µm and R_N + 2w <= "
                          f"{half_height:g} µm)")
-    cell = Cell(cytoplasm=Material(p["cytoplasm_modulus"], p["poisson_ratio"]),
-                nucleus=Material(p["cytoplasm_modulus"] * p["stiffness_ratio"],
-                                 p["poisson_ratio"]),
-                active_stress=p["active_stress"], friction=p["friction"],
-                suppression=p["suppression"], interface_width=width)
+    cell = cell_from(p)
     numerics = numerics_from(p)
     corners = shapes.rectangle_vertices(p["cell_width"], p["cell_height"])
     adhesion_width = shapes.edge_width(width, 0.25, cell.diffusion)

@@ -84,6 +84,30 @@ def numerics_parameters(equilibrium_tolerance: float, tolerance_doc: str) -> tup
     )
 
 
+def material_parameters() -> tuple:
+    """The material parameters shared by the spread-cell set-ups (MODEL.md
+    defaults): E_C, ν, ξ, γ."""
+    return (
+        Parameter("cytoplasm_modulus", 1.0, "kPa", 0.0, None, low_open=True, doc="E_C"),
+        Parameter("poisson_ratio", 0.5, "1", -1.0, 0.5, low_open=True, doc="ν_C = ν_N"),
+        Parameter("friction", 0.004, "nN·s/µm³", 0.0, None, low_open=True, doc="ξ"),
+        Parameter("suppression", 0.014, "nN·s/µm³", 0.0, None, doc="γ"),
+    )
+
+
+def cell_from(p: dict, **extra):
+    """The :class:`~spectralcell.params.Cell` of resolved set-up parameters
+    (``stiffness_ratio`` = E_N/E_C, the shared materials, ``active_stress``,
+    ``interface_width``; ``extra`` for anything else, e.g. f)."""
+    from ..params import Cell, Material
+
+    return Cell(cytoplasm=Material(p["cytoplasm_modulus"], p["poisson_ratio"]),
+                nucleus=Material(p["cytoplasm_modulus"] * p["stiffness_ratio"],
+                                 p["poisson_ratio"]),
+                active_stress=p["active_stress"], friction=p["friction"],
+                suppression=p["suppression"], interface_width=p["interface_width"], **extra)
+
+
 def numerics_from(p: dict):
     """The :class:`~spectralcell.params.Numerics` of resolved set-up parameters."""
     from ..params import Numerics
