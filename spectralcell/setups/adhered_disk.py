@@ -20,7 +20,7 @@ from ..geometry import PlaneStress
 from ..grid import Grid
 from ..model import Model
 from ..stepping import Stepper
-from .base import (Parameter, Run, cell_from, check_interface_width, history_variables,
+from .base import (Parameter, Run, cell_from, check_interface_width, complete_dataset,
                    material_parameters, numerics_from, numerics_parameters,
                    resolve_parameters)
 
@@ -181,17 +181,5 @@ def _postprocess(run: Run, state, history, elapsed) -> xr.Dataset:
         "edge_displacement_analytic": (u_exact, "µm", "u_r(r_C) of the analytic disk of radius r_C"),
         "edge_displacement_error": ((u_sim - u_exact) / abs(u_exact) if u_exact else np.nan, "1",
                                     "relative error of the edge displacement"),
-        "wall_time": (elapsed, "s", "wall-clock time of the run"),
-        "steps": (history.steps, "1", "time steps taken"),
-        "fft_count": (history.ffts, "1", "FFTs performed (estimate from the step structure)"),
-        "converged": (int(history.converged), "1", "1 if the equilibrium test was met"),
-        "final_residual": (history.final_residual, "1",
-                           "equilibrium residual of the final state if converged, else at "
-                           "the start of the last step"),
     }
-    for name, (value, unit, long_name) in scalars.items():
-        ds[name] = ((), value, {"units": unit, "long_name": long_name})
-    ds = ds.assign(history_variables(history, DIAGNOSTIC_UNITS))
-    ds.attrs.update(io.global_attributes(title=run.title, setup=NAME, model=model,
-                                         parameters=run.parameter_record()))
-    return ds
+    return complete_dataset(ds, run, history, elapsed, scalars, DIAGNOSTIC_UNITS)

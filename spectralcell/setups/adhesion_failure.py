@@ -28,7 +28,7 @@ from ..grid import Grid
 from ..model import Model
 from ..protocols import ReplaceAdhesion, Stage
 from ..stepping import Stepper
-from .base import (Parameter, Run, cell_from, check_interface_width, history_variables,
+from .base import (Parameter, Run, cell_from, check_interface_width, complete_dataset,
                    material_parameters, numerics_from, numerics_parameters,
                    resolve_parameters)
 
@@ -147,18 +147,11 @@ def _postprocess(run: Run, state, history, elapsed) -> xr.Dataset:
     ds = io.field_dataset(state, model)
     time = np.asarray(history.time)
     ds = ds.assign_coords(time=("time", time, {"units": "s", "long_name": "time"}))
-    ds = ds.assign(history_variables(history, DIAGNOSTIC_UNITS))
     starts = list(getattr(run, "stage_starts", []))
     mean = np.asarray(history.diagnostics.get("mean_displacement", []), dtype=float)
     stress = np.asarray(history.diagnostics.get("nucleus_mean_stress", []), dtype=float)
     stage = np.asarray(history.diagnostics.get("stage", []), dtype=float)
-    scalars = {
-        "steps": (history.steps, "1", "time steps taken"),
-        "fft_count": (history.ffts, "1", "FFTs performed (estimate from the step structure)"),
-        "wall_time": (elapsed, "s", "wall-clock time of the run"),
-        "converged": (int(history.converged), "1",
-                      "1 if the last stage ended at mechanical equilibrium"),
-    }
+    scalars = {}
     if len(starts) > 1 and np.any(stage == 0) and np.any(stage == 1):
         removal = starts[1]
         at_removal = mean[stage == 0][-1]          # the contracted equilibrium
@@ -196,8 +189,4 @@ def _postprocess(run: Run, state, history, elapsed) -> xr.Dataset:
                                         "coefficient of determination of the fit")
             scalars["fit_window"] = (window, "s", "the fit covers [0, fit_window] after the "
                                                   "removal (99 % of the final change)")
-    for name, (value, unit, long_name) in scalars.items():
-        ds[name] = ((), value, {"units": unit, "long_name": long_name})
-    ds.attrs.update(io.global_attributes(title=run.title, setup=NAME, model=model,
-                                         parameters=run.parameter_record()))
-    return ds
+    return complete_dataset(ds, run, history, elapsed, scalars, DIAGNOSTIC_UNITS)

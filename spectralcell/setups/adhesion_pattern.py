@@ -20,7 +20,7 @@ from ..geometry import PlaneStress
 from ..grid import Grid
 from ..model import Model
 from ..stepping import Stepper
-from .base import (Parameter, Run, cell_from, check_interface_width, history_variables,
+from .base import (Parameter, Run, cell_from, check_interface_width, complete_dataset,
                    material_parameters, numerics_from, numerics_parameters,
                    resolve_parameters)
 
@@ -129,16 +129,4 @@ def _postprocess(run: Run, state, history, elapsed) -> xr.Dataset:
     scalars = {f"invagination_depth_{edge}": (value, "µm", f"largest inward bend of the "
                                               f"{edge} edge from the line between its spots")
                for edge, value in depths.items()}
-    scalars.update({
-        "steps": (history.steps, "1", "time steps taken"),
-        "fft_count": (history.ffts, "1", "FFTs performed (estimate from the step structure)"),
-        "wall_time": (elapsed, "s", "wall-clock time of the run"),
-        "converged": (int(history.converged), "1", "1 if the equilibrium test was met"),
-        "final_residual": (history.final_residual, "1", "equilibrium residual at the end"),
-    })
-    for name, (value, unit, long_name) in scalars.items():
-        ds[name] = ((), value, {"units": unit, "long_name": long_name})
-    ds = ds.assign(history_variables(history, DIAGNOSTIC_UNITS))
-    ds.attrs.update(io.global_attributes(title=run.title, setup=NAME, model=model,
-                                         parameters=run.parameter_record()))
-    return ds
+    return complete_dataset(ds, run, history, elapsed, scalars, DIAGNOSTIC_UNITS)

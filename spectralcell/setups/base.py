@@ -419,6 +419,32 @@ class RunFailed(RuntimeError):
         self.dataset = dataset
 
 
+def complete_dataset(ds, run, history, elapsed, scalars: dict, diagnostic_units: dict):
+    """The common end of a set-up's post-processing: the run's scalars
+    (steps, FFT count, wall time, convergence, final residual) and the
+    set-up's own ``scalars`` ``{name: (value, units, long_name)}`` as 0-d
+    variables, the time series, and the global attributes of the output
+    contract."""
+    from .. import io
+
+    common = {
+        "steps": (history.steps, "1", "time steps taken"),
+        "fft_count": (history.ffts, "1", "FFTs performed (estimate from the step structure)"),
+        "wall_time": (elapsed, "s", "wall-clock time of the run"),
+        "converged": (int(history.converged), "1",
+                      "1 if the (last) equilibrium test was met"),
+        "final_residual": (history.final_residual, "1",
+                           "equilibrium residual of the final state if converged, else at "
+                           "the start of the last step"),
+    }
+    for name, (value, unit, long_name) in {**scalars, **common}.items():
+        ds[name] = ((), value, {"units": unit, "long_name": long_name})
+    ds = ds.assign(history_variables(history, diagnostic_units))
+    ds.attrs.update(io.global_attributes(title=run.title, setup=run.setup, model=run.model,
+                                         parameters=run.parameter_record()))
+    return ds
+
+
 def history_variables(history, extra_units: dict) -> dict:
     """Time-series variables of a :class:`~spectralcell.stepping.History`."""
     data = {
