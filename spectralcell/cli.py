@@ -202,7 +202,9 @@ def build_parser() -> argparse.ArgumentParser:
     resume = commands.add_parser("resume", help="continue a stopped or killed run",
                                  description="Continue a run from PATH.checkpoint; the result "
                                              "file PATH is cut back to the checkpoint and "
-                                             "completed.")
+                                             "completed, and its figure (PATH with .png) "
+                                             "redrawn: both belong to the run being "
+                                             "continued.")
     resume.add_argument("path", help="the run's netCDF result file")
     resume.add_argument("--t-end", type=float, help="new end time, s (extends the run)")
     resume.add_argument("--png", help="figure path (default: PATH with .png)")
