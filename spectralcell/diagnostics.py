@@ -83,22 +83,20 @@ def invagination_depths(rho, grid, half_width, half_height, level=0.5):
     ``{"top", "bottom", "left", "right"}`` in µm (positive: invaginated; NaN
     where the contour is not crossed).
     """
-    x, y = grid.x, grid.y
-    depths = {}
-    columns = np.nonzero(np.abs(x) < half_width)[0]
-    rows = np.nonzero(np.abs(y) < half_height)[0]
-    for name, sign in (("top", 1.0), ("bottom", -1.0)):
-        upward = y * sign > 0
-        order = np.argsort(y[upward] * sign)
-        reach = [level_crossing((y[upward] * sign)[order], rho[upward, i][order], level)
-                 for i in columns]
-        depths[name] = float(np.nanmax(half_height - np.asarray(reach))) if len(reach) \
-            else float("nan")
-    for name, sign in (("right", 1.0), ("left", -1.0)):
-        outward = x * sign > 0
-        order = np.argsort(x[outward] * sign)
-        reach = [level_crossing((x[outward] * sign)[order], rho[j, outward][order], level)
-                 for j in rows]
-        depths[name] = float(np.nanmax(half_width - np.asarray(reach))) if len(reach) \
-            else float("nan")
-    return depths
+    def edge_depths(field, across, along, half_across, half_along):
+        """Depths of the two edges normal to the first axis of ``field``
+        (coordinate ``across``), between the corners at ±``half_along``."""
+        lines = np.nonzero(np.abs(along) < half_along)[0]
+        out = []
+        for sign in (1.0, -1.0):
+            outward = across * sign > 0
+            order = np.argsort(across[outward] * sign)
+            reach = [level_crossing((across[outward] * sign)[order],
+                                    field[outward, i][order], level) for i in lines]
+            out.append(float(np.nanmax(half_across - np.asarray(reach))) if len(reach)
+                       else float("nan"))
+        return out
+
+    top, bottom = edge_depths(rho, grid.y, grid.x, half_height, half_width)
+    right, left = edge_depths(rho.T, grid.x, grid.y, half_width, half_height)
+    return {"top": top, "bottom": bottom, "left": left, "right": right}
