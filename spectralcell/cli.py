@@ -109,6 +109,7 @@ def _schedules(args):
 def _execute(call, out, png, args) -> int:
     """Run ``call(progress)``, report, draw the figure."""
     from .setups.base import RunFailed
+    from .streaming import OutputError
 
     progress = False if args.no_progress else None
     try:
@@ -116,6 +117,9 @@ def _execute(call, out, png, args) -> int:
     except RunFailed as failure:
         print(f"spectralcell: error: {failure}\nthe last good state is saved in {out}",
               file=sys.stderr)
+        return 1
+    except OutputError as failure:
+        print(f"spectralcell: error: {failure}", file=sys.stderr)
         return 1
     except KeyboardInterrupt:
         print(f"\nspectralcell: interrupted; continue with `spectralcell resume {out}`",
@@ -149,10 +153,14 @@ def _command_resume(args) -> int:
     print(f"resuming {out}", file=sys.stderr)
     checkpoints, snapshots = _schedules(args)
 
+    from .streaming import OutputError
+
     def resume(progress):
         try:
             return setups.resume(out, t_end=args.t_end, progress=progress,
                                  snapshots=snapshots, checkpoints=checkpoints)
+        except OutputError:  # a write failed during the run: reported by _execute
+            raise
         except (ValueError, OSError) as error:  # a damaged, foreign or unreadable file
             raise UsageError(str(error)) from None
 

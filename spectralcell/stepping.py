@@ -542,8 +542,8 @@ def integrate(stepper: Stepper, state: State, t_end: float, *, until_equilibrium
                 new_state, info = stepper.step(state, dt_limit=remaining)
             except NonFiniteError as error:
                 error.state, error.history = state, history
-                if output is not None:
-                    output.flush()
+                if output is not None:  # the last good state: snapshot and checkpoint
+                    output.finish(state, history)
                 raise
             history.ffts += info.ffts
             history.final_residual = info.residual

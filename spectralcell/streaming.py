@@ -22,6 +22,18 @@ reproducible across processes (see :mod:`spectralcell.fft` on FFTW wisdom),
 the resumed run ends with the same fields, to the last bit, as a run that
 was never stopped, and its time series has no gaps and no duplicates.
 
+Appending to a netCDF4 (HDF5) file changes it in place, and a process
+killed in the middle of an append can leave it unreadable (in a stress test
+of back-to-back appends, 1 kill in 20). So while the run goes every append
+is made twice, to ``OUT`` and then to its mirror ``OUT.mirror``: a kill
+damages at most one of the two, and :meth:`ResultStream.truncate` (called
+by resume) rebuilds ``OUT`` from whichever is intact. The mirror doubles
+the disk space of a running run and is deleted when the run ends.
+
+A write that fails (a full disk, a lost mount) stops the run with
+:class:`OutputError`, which names the file, the cause and the intact
+checkpoint to resume from.
+
 When the run ends the result file is replaced (atomically) by the set-up's
 full dataset, which keeps the time series and the snapshots
 (``rho_snapshot(snapshot, y, x)``, ...). The final checkpoint stays, so a
@@ -100,8 +112,37 @@ class Schedule:
         return {"steps": self.steps, "time": self.time, "wall": self.wall}
 
 
+class OutputError(OSError):
+    """Writing a result file or checkpoint failed (disk full, lost mount, ...).
+    The message names the file, the cause and the checkpoint to resume from."""
+
+
+def mirror_path(result_path) -> Path:
+    """The mirror of a running run's result file: ``OUT.mirror``."""
+    result_path = Path(result_path)
+    return result_path.with_name(result_path.name + ".mirror")
+
+
+def _readable_counts(path):
+    """(records, snapshots) of a result file, or None if it cannot be read."""
+    try:
+        with netCDF4.Dataset(path, "r") as nc:
+            return len(nc.dimensions["time"]), len(nc.dimensions["snapshot"])
+    except (OSError, RuntimeError, KeyError):
+        return None
+
+
+def _copy_file(source, target):
+    """Copy ``source`` to ``target`` atomically."""
+    import shutil
+
+    with io.atomic_path(target) as temporary:
+        shutil.copyfile(source, temporary)
+
+
 class ResultStream:
-    """The result file of a running run: time series and snapshots appended.
+    """The result file of a running run: time series and snapshots appended
+    to it and to its mirror (see the module's notes).
 
     Parameters
     ----------
@@ -115,12 +156,13 @@ class ResultStream:
 
     @classmethod
     def create(cls, path, *, coords: dict, field_names, series: dict, attrs: dict,
-               overwrite=False) -> "ResultStream":
+               overwrite=False, mirror=True) -> "ResultStream":
         """A new result file.
 
         ``coords``: ``{dim: (values, attrs)}`` of the two grid axes;
         ``field_names``: ``{name: (long_name, units)}`` of the snapshot fields;
-        ``series``: ``{name: (units, long_name)}`` of the time series.
+        ``series``: ``{name: (units, long_name)}`` of the time series;
+        ``mirror``: also make the mirror ``OUT.mirror``.
         """
         path = Path(path)
         if path.exists() and not overwrite:
@@ -148,7 +190,17 @@ class ResultStream:
                                             complevel=4)
                     var.setncatts({"units": unit, "long_name": f"{long_name}, snapshot"})
                 nc.setncatts({**attrs, "status": "running"})
+        if mirror:
+            _copy_file(path, mirror_path(path))
         return cls(path)
+
+    @property
+    def mirror(self) -> Path:
+        return mirror_path(self.path)
+
+    def remove_mirror(self):
+        """Delete the mirror (the run is over and its result file complete)."""
+        self.mirror.unlink(missing_ok=True)
 
     def counts(self) -> tuple[int, int]:
         """(time records, snapshots) in the file."""
@@ -160,7 +212,13 @@ class ResultStream:
         in one open/close of the file."""
         if not rows and not snapshots:
             return
-        with netCDF4.Dataset(self.path, "a") as nc:
+        self._append_to(self.path, rows, snapshots)
+        if self.mirror.exists():
+            self._append_to(self.mirror, rows, snapshots)
+
+    @staticmethod
+    def _append_to(path, rows, snapshots):
+        with netCDF4.Dataset(path, "a") as nc:
             start = len(nc.dimensions["time"])
             if rows:
                 names = rows[0].keys()
@@ -191,19 +249,24 @@ class ResultStream:
     def truncate(self, records: int, snapshots: int, fallback_series: dict | None = None,
                  template: dict | None = None):
         """Cut the file back to its first ``records`` rows and ``snapshots``
-        snapshots (rewritten to a temporary file and renamed). A file that no
-        longer opens (killed while appending) is rebuilt with
+        snapshots (rewritten to a temporary file and renamed), and make its
+        mirror again. The file is cut from itself if it is intact, else from
+        its mirror (one of them survives a process killed while appending).
+        If neither opens (a file damaged by other means), it is rebuilt with
         :meth:`create` from ``template`` and filled from ``fallback_series``,
         without snapshots."""
-        try:
-            with netCDF4.Dataset(self.path, "r") as nc:
-                have = len(nc.dimensions["time"]), len(nc.dimensions["snapshot"])
-            readable = have[0] >= records and have[1] >= snapshots
-        except (OSError, RuntimeError, KeyError):
-            readable = False
+        source_path = None
+        for candidate in (self.path, self.mirror):
+            have = _readable_counts(candidate) if candidate.exists() else None
+            if have is not None and have[0] >= records and have[1] >= snapshots:
+                source_path = candidate
+                break
+        if source_path == self.mirror:
+            logger.warning("%s could not be read (killed while writing?); restoring it from "
+                           "its mirror %s", self.path, self.mirror)
         with io.atomic_path(self.path) as temporary:
-            if readable:
-                with netCDF4.Dataset(self.path, "r") as source, \
+            if source_path is not None:
+                with netCDF4.Dataset(source_path, "r") as source, \
                         netCDF4.Dataset(temporary, "w", format="NETCDF4") as target:
                     _copy_structure(source, target)
                     for name, var in source.variables.items():
@@ -218,12 +281,13 @@ class ResultStream:
                 if fallback_series is None or template is None:
                     raise OSError(f"{self.path} cannot be read and there is no copy of its "
                                   "time series")
-                logger.warning("%s could not be read (killed while writing?); rebuilding its "
-                               "time series from the checkpoint, without snapshots", self.path)
-                ResultStream.create(temporary, overwrite=True, **template)
+                logger.warning("%s and its mirror could not be read; rebuilding its time "
+                               "series from the checkpoint, without snapshots", self.path)
+                ResultStream.create(temporary, overwrite=True, mirror=False, **template)
                 with netCDF4.Dataset(temporary, "a") as target:
                     for name, values in fallback_series.items():
                         target.variables[name][:records] = values[:records]
+        _copy_file(self.path, self.mirror)
 
 
 def _copy_structure(source, target):
@@ -383,6 +447,9 @@ class StreamingOutput:
                 self.last_snapshot_time = float(nc.variables["snapshot_time"][-1])
         self._last_flush = self._last_checkpoint = self._last_snapshot = _time.monotonic()
         self._previous_time = None
+        #: (step, time) of the state last saved in the checkpoint (None: none yet)
+        self.checkpointed = None
+        self._position = (0, 0.0)
 
     def snapshot_fields(self, state) -> dict:
         fields = {"rho": state.rho, "psi": state.psi}
@@ -409,6 +476,7 @@ class StreamingOutput:
         self.rows.append(row)
 
     def after_step(self, state, history):
+        self._position = (state.step, state.time)
         now = _time.monotonic()
         previous, self._previous_time = self._previous_time, state.time
         if self.snapshot_schedule is not None and self.snapshot_schedule.due(
@@ -431,7 +499,10 @@ class StreamingOutput:
 
     # -- actions ----------------------------------------------------------------
     def flush(self):
-        self.stream.append(self.rows, self.pending_snapshots)
+        try:
+            self.stream.append(self.rows, self.pending_snapshots)
+        except OSError as error:
+            raise self._failure(self.stream.path, error) from error
         self.records += len(self.rows)
         self.snapshot_count += len(self.pending_snapshots)
         self.rows, self.pending_snapshots = [], []
@@ -439,8 +510,30 @@ class StreamingOutput:
 
     def checkpoint(self, state, history):
         self.flush()
-        write_checkpoint(checkpoint_path(self.stream.path), state, history,
-                         run_settings=self.run_settings,
-                         stream_counts=(self.records, self.snapshot_count),
-                         series=self.stream.series(self.records))
+        path = checkpoint_path(self.stream.path)
+        try:
+            write_checkpoint(path, state, history, run_settings=self.run_settings,
+                             stream_counts=(self.records, self.snapshot_count),
+                             series=self.stream.series(self.records))
+        except OSError as error:
+            raise self._failure(path, error) from error
+        self.checkpointed = (state.step, state.time)
         self._last_checkpoint = _time.monotonic()
+
+    def _failure(self, path, error) -> OutputError:
+        step, time = self._position
+        checkpoint = checkpoint_path(self.stream.path)
+        if self.checkpointed is not None:
+            kept = (f"the checkpoint {checkpoint} (step {self.checkpointed[0]}, "
+                    f"t = {self.checkpointed[1]:.6g} s) is intact: free the space and continue "
+                    f"with `spectralcell resume {self.stream.path}`")
+        elif checkpoint.exists():
+            kept = (f"the earlier checkpoint {checkpoint} is intact: continue with "
+                    f"`spectralcell resume {self.stream.path}`")
+        else:
+            kept = "no checkpoint was written yet: the run has to be started again"
+        reason = getattr(error, "strerror", None) or str(error)
+        message = f"writing {path} failed after step {step} (t = {time:.6g} s): {reason}; {kept}"
+        if getattr(error, "errno", None) is None:
+            return OutputError(message)
+        return OutputError(error.errno, message)

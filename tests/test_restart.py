@@ -17,7 +17,8 @@ import pytest
 import xarray as xr
 
 import spectralcell as sc
-from spectralcell.streaming import ResultStream, Schedule, checkpoint_path, read_checkpoint
+from spectralcell.streaming import (ResultStream, Schedule, checkpoint_path, mirror_path,
+                                    read_checkpoint)
 
 SMALL = dict(grid=64, domain_size=34.0, cell_radius=8.0, interface_width=1.2,
              scheme="semi-implicit", stop_at_equilibrium=0, dt=0.005)
@@ -66,12 +67,14 @@ def test_result_file_is_readable_while_the_run_goes(tmp_path):
     assert counts[:3] == [5, 10, 15] and all(s == "running" for _, s in seen)
 
 
-def test_existing_result_is_not_replaced(tmp_path):
+@pytest.mark.faults
+def test_existing_result_is_not_replaced(ledger, tmp_path):
     out = tmp_path / "keep.nc"
     out.write_bytes(b"precious")
+    ledger.fault()
     with pytest.raises(FileExistsError):
         sc.setups.adhered_disk(**SMALL, t_end=0.01).execute(progress=False, out=out)
-    assert out.read_bytes() == b"precious"
+    ledger.intact(out.read_bytes() == b"precious", "an existing result file")
 
 
 def test_truncate_drops_records_after_the_checkpoint(tmp_path):
@@ -92,11 +95,18 @@ def test_truncate_drops_records_after_the_checkpoint(tmp_path):
     np.testing.assert_allclose(series["time"], [0.0, 0.1, 0.2, 0.3])
     with netCDF4.Dataset(stream) as nc:
         assert nc.variables["rho_snapshot"][1].max() == 1.0
-    # a damaged file is rebuilt from the checkpoint's copy of the series
+    # a file damaged while appending is restored from its mirror, snapshots included
     stream.write_bytes(b"not netCDF")
+    ResultStream(stream).truncate(3, 1)
+    np.testing.assert_allclose(ResultStream(stream).series()["time"], [0.0, 0.1, 0.2])
+    assert ResultStream(stream).counts() == (3, 1)
+    # with the mirror damaged too, it is rebuilt from the checkpoint's copy of the series
+    stream.write_bytes(b"not netCDF")
+    mirror_path(stream).write_bytes(b"not netCDF either")
     ResultStream(stream).truncate(3, 0, fallback_series={k: v for k, v in series.items()},
                                   template=template)
     np.testing.assert_allclose(ResultStream(stream).series()["time"], [0.0, 0.1, 0.2])
+    assert ResultStream(mirror_path(stream)).counts() == (3, 0)  # the mirror made again
 
 
 def test_checkpoint_restores_the_state_bit_for_bit(tmp_path):
@@ -139,7 +149,8 @@ def _stage_of(checkpoint):
 
 @pytest.mark.parametrize("arguments,stage", [(RUN_ARGUMENTS, 0), (FAILURE_ARGUMENTS, 1)],
                          ids=["adhered-disk", "adhesion-failure-after-removal"])
-def test_killed_and_resumed_run_equals_uninterrupted_run(tmp_path, arguments, stage):
+@pytest.mark.faults
+def test_killed_and_resumed_run_equals_uninterrupted_run(ledger, tmp_path, arguments, stage):
     """SIGKILL at a random moment (for the adhesion failure: after the spot
     was removed), then `spectralcell resume`: the final fields equal those
     of an uninterrupted run to the last bit, and the time series has no
@@ -158,6 +169,7 @@ def test_killed_and_resumed_run_equals_uninterrupted_run(tmp_path, arguments, st
     assert process.poll() is None, "the run finished before it could be killed"
     os.kill(process.pid, signal.SIGKILL)
     process.wait()
+    ledger.fault()
     with xr.open_dataset(killed) as partial:  # readable after the kill
         assert partial.attrs["status"] == "running"
     result = subprocess.run(_command("resume", str(killed), "--no-png", "--no-progress"),
@@ -165,7 +177,7 @@ def test_killed_and_resumed_run_equals_uninterrupted_run(tmp_path, arguments, st
     assert result.returncode == 0, result.stderr
     with xr.open_dataset(reference) as a, xr.open_dataset(killed) as b:
         for name in ("rho", "psi", "u_x", "u_y", "stress_trace"):
-            assert np.array_equal(a[name].values, b[name].values), name
+            ledger.intact(np.array_equal(a[name].values, b[name].values), name)
         times = b.time.values
         assert np.array_equal(a.time.values, times)
         assert np.all(np.diff(times) > 0)  # no duplicates, in order
@@ -214,7 +226,8 @@ def test_cli_resume_without_checkpoint_exits_2(tmp_path, capsys):
     assert "steps" in capsys.readouterr().err
 
 
-def test_damaged_or_foreign_checkpoint_is_refused(tmp_path):
+@pytest.mark.faults
+def test_damaged_or_foreign_checkpoint_is_refused(ledger, tmp_path):
     """A checkpoint whose contents were altered, or a file that is not one,
     is refused with a clear message instead of being resumed from."""
     out = tmp_path / "run.nc"
@@ -224,6 +237,7 @@ def test_damaged_or_foreign_checkpoint_is_refused(tmp_path):
     read_checkpoint(checkpoint)  # intact
     with netCDF4.Dataset(checkpoint, "a") as nc:
         nc.variables["rho"][3, 4] = 0.25
+    ledger.fault(3)  # altered, foreign, truncated
     with pytest.raises(ValueError, match="damaged"):
         read_checkpoint(checkpoint)
     with pytest.raises(ValueError, match="not a spectralcell checkpoint"):

@@ -101,11 +101,27 @@ def cell_from(p: dict, **extra):
     ``interface_width``; ``extra`` for anything else, e.g. f)."""
     from ..params import Cell, Material
 
+    check_active_stress(p["active_stress"], p["cytoplasm_modulus"])
     return Cell(cytoplasm=Material(p["cytoplasm_modulus"], p["poisson_ratio"]),
                 nucleus=Material(p["cytoplasm_modulus"] * p["stiffness_ratio"],
                                  p["poisson_ratio"]),
                 active_stress=p["active_stress"], friction=p["friction"],
                 suppression=p["suppression"], interface_width=p["interface_width"], **extra)
+
+
+#: largest σ0/E_C: the model is linear elasticity, whose strains are of order
+#: σ0/E (MODEL.md's set-ups use at most 1)
+MAX_ACTIVE_STRESS_RATIO = 10.0
+
+
+def check_active_stress(active_stress: float, cytoplasm_modulus: float):
+    """ValueError unless σ0 <= 10 E_C (strains of order one at most)."""
+    if active_stress > MAX_ACTIVE_STRESS_RATIO * cytoplasm_modulus:
+        raise ValueError(
+            f"active_stress = {active_stress} kPa with cytoplasm_modulus = "
+            f"{cytoplasm_modulus} kPa: σ0/E_C = {active_stress / cytoplasm_modulus:.3g} is "
+            f"outside the range 0 <= σ0/E_C <= {MAX_ACTIVE_STRESS_RATIO:g} of linear "
+            "elasticity (strains of order σ0/E_C)")
 
 
 def numerics_from(p: dict):
@@ -119,12 +135,13 @@ def numerics_from(p: dict):
                     fft_backend=p["fft_backend"], fft_threads=p["fft_threads"])
 
 
-def check_interface_width(width: float, grid, points: int, length: float):
+def check_interface_width(width: float, grid, points: int, length: float,
+                          length_name: str = "domain_size"):
     """ValueError unless w ≥ 2Δx, naming the width and grid that would do."""
     if width < 2 * grid.spacing:
         raise ValueError(
             f"interface_width = {width} µm is below two grid spacings (2Δx = "
-            f"{2 * grid.spacing:.4g} µm at grid = {points} over {length} µm): "
+            f"{2 * grid.spacing:.4g} µm at grid = {points} over {length_name} = {length} µm): "
             f"use interface_width >= {2 * grid.spacing:.4g} µm or grid >= "
             f"{int(np.ceil(2 * length / width / 2) * 2)}")
 
@@ -382,9 +399,21 @@ class Run:
 
 
 def _write_final(dataset, path):
+    """Replace the streamed result file by the full dataset (atomically: if
+    the write fails, the streamed file and the checkpoint stay as they were)."""
     from ..io import write_netcdf
+    from ..streaming import OutputError, ResultStream, checkpoint_path
 
-    write_netcdf(dataset, path, overwrite=True, unlimited_dims=("time", "snapshot"))
+    try:
+        write_netcdf(dataset, path, overwrite=True, unlimited_dims=("time", "snapshot"))
+    except OSError as error:
+        reason = getattr(error, "strerror", None) or str(error)
+        message = (f"writing {path} failed at the end of the run: {reason}; the streamed "
+                   f"results in {path} and the checkpoint {checkpoint_path(path)} are intact: "
+                   f"free the space and run `spectralcell resume {path}` to write it")
+        raise (OutputError(error.errno, message) if error.errno else OutputError(message)) \
+            from error
+    ResultStream(path).remove_mirror()
 
 
 def resume(out, *, t_end=None, progress=None, snapshots=None, checkpoints=None, flush=None):
