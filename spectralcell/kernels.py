@@ -4,7 +4,13 @@ A semi-implicit step needs about 26 real FFTs; done with plain numpy, the
 element-wise work around them (≈ 200 passes over the grid, most allocating a
 temporary) costs more than the FFTs themselves. Each kernel here makes one
 pass over the grid and computes what would otherwise be a dozen numpy
-expressions. They are compiled once per installation (``cache=True``).
+expressions. They are compiled once per installation: numba keeps the
+machine code next to the package's ``.pyc`` files (``__pycache__``) and
+loads it in later processes. That cache is numba's own format (which uses
+pickle), written and read only by the installed package, like Python's
+byte code; no data file (result, checkpoint, wisdom) is ever unpickled.
+``SPECTRALCELL_NUMBA_CACHE=off`` switches the cache off: every process then
+compiles the kernels again (about 3 s).
 
 Every kernel states the formula it evaluates; the readable numpy
 definitions live in :mod:`spectralcell.model` and the tests compare both.
@@ -14,10 +20,14 @@ coefficients; stacks have the component first.
 
 from __future__ import annotations
 
+import os
+
 import numpy as np
 from numba import njit
 
-_jit = njit(cache=True, nogil=True, fastmath=False, boundscheck=False)
+_CACHE = os.environ.get("SPECTRALCELL_NUMBA_CACHE", "on").strip().lower() not in (
+    "0", "off", "no", "false")
+_jit = njit(cache=_CACHE, nogil=True, fastmath=False, boundscheck=False)
 
 
 #: (field, derivative) of each of the 10 phase-field derivative fields, in the

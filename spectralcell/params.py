@@ -136,6 +136,11 @@ class Material(_Parameters):
                                    doc="Young's modulus E")
     poisson_ratio: float = _param(0.5, "1", -1.0, 0.5, low_open=True, doc="Poisson ratio ν")
 
+    def _validate(self):
+        if not all(math.isfinite(c) for c in self.lame("plane-stress")):
+            raise ValueError(f"youngs_modulus = {self.youngs_modulus} kPa with poisson_ratio = "
+                             f"{self.poisson_ratio}: the Lamé coefficients overflow")
+
     def lame(self, geometry: str, thickness: float = 1.0) -> tuple[float, float]:
         """(λ, μ) in the geometry (see :func:`spectralcell.units.lame_coefficients`)."""
         return units.lame_coefficients(self.youngs_modulus, self.poisson_ratio, geometry, thickness)
@@ -185,11 +190,15 @@ class Cell(_Parameters):
         for name in ("cytoplasm", "nucleus"):
             if not isinstance(getattr(self, name), Material):
                 raise TypeError(f"{name} = {getattr(self, name)!r} must be a Material")
+        if not (math.isfinite(self.well_depth) and self.well_depth > 0):
+            raise ValueError(f"diffusion = {self.diffusion} µm²/s with interface_width = "
+                             f"{self.interface_width} µm: the well depth c = 2D/w² = "
+                             f"{self.well_depth} 1/s must be finite and > 0")
 
     @property
     def well_depth(self) -> float:
         """c = 2 D / w², 1/s."""
-        return 2.0 * self.diffusion / self.interface_width ** 2
+        return 2.0 * self.diffusion / self.interface_width / self.interface_width
 
 
 SCHEMES = ("semi-implicit", "implicit-pcg")

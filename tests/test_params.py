@@ -14,42 +14,49 @@ ANY = st.one_of(st.none(), st.booleans(), st.text(max_size=3),
                 st.floats(allow_nan=True, allow_infinity=True), st.integers(-10, 10))
 
 
+@pytest.mark.faults
 @settings(max_examples=200, deadline=None, database=None)
 @given(youngs_modulus=ANY, poisson_ratio=ANY)
-def test_material_builds_or_names_the_parameter(youngs_modulus, poisson_ratio):
+def test_material_builds_or_names_the_parameter(ledger, youngs_modulus, poisson_ratio):
     try:
         material = Material(youngs_modulus, poisson_ratio)
     except (ValueError, TypeError) as error:
+        ledger.bad_input()
         assert "youngs_modulus" in str(error) or "poisson_ratio" in str(error)
         return
     assert math.isfinite(material.youngs_modulus) and material.youngs_modulus > 0
     assert -1 < material.poisson_ratio <= 0.5
 
 
+@pytest.mark.faults
 @settings(max_examples=200, deadline=None, database=None)
 @given(name=st.sampled_from([f.name for f in dataclasses.fields(Cell)
                              if f.name not in ("cytoplasm", "nucleus")]), value=ANY)
-def test_cell_builds_or_names_the_parameter(name, value):
+def test_cell_builds_or_names_the_parameter(ledger, name, value):
     try:
         cell = Cell(**{name: value})
     except (ValueError, TypeError) as error:
+        ledger.bad_input()
         assert name in str(error)
         return
     assert math.isfinite(getattr(cell, name))
     assert Cell.from_attrs(json.loads(json.dumps(cell.to_attrs()))) == cell
 
 
+@pytest.mark.faults
 @settings(max_examples=200, deadline=None, database=None)
 @given(name=st.sampled_from([f.name for f in dataclasses.fields(Numerics)]), value=ANY)
-def test_numerics_builds_or_names_the_parameter(name, value):
+def test_numerics_builds_or_names_the_parameter(ledger, name, value):
     try:
         numerics = Numerics(**{name: value})
     except (ValueError, TypeError) as error:
+        ledger.bad_input()
         assert name in str(error)
         return
     assert Numerics.from_attrs(numerics.to_attrs()) == numerics
 
 
+@pytest.mark.faults
 def test_messages_give_value_unit_and_range():
     with pytest.raises(ValueError) as info:
         Cell(friction=-1.0)

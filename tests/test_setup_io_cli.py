@@ -86,7 +86,9 @@ def test_netcdf_round_trip_and_no_silent_overwrite(small_result, tmp_path):
     (dict(scheme="explicit"), "scheme"),
     (dict(bogus=1), "bogus"),
 ])
-def test_bad_setup_input(given, match):
+@pytest.mark.faults
+def test_bad_setup_input(ledger, given, match):
+    ledger.bad_input()
     with pytest.raises((ValueError, TypeError), match=match):
         sc.setups.adhered_disk(**given)
 
@@ -120,7 +122,9 @@ def test_cli_list(capsys):
     (["run", "adhered-disk", "--grid", "64"], "interface_width"),
     (["list", "nope"], "valid"),
 ])
-def test_cli_errors_exit_2_without_traceback(argv, match, capsys):
+@pytest.mark.faults
+def test_cli_errors_exit_2_without_traceback(ledger, argv, match, capsys):
+    ledger.bad_input()
     assert cli.main(argv) == 2
     err = capsys.readouterr().err
     assert "Traceback" not in err

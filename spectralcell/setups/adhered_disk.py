@@ -92,14 +92,14 @@ def adhered_disk(**parameters) -> Run:
     if radius + margin > p["domain_size"] / 2:
         raise ValueError(
             f"cell_radius = {radius} µm does not fit the domain_size = {p['domain_size']} µm "
-            f"with a margin of {margin:g} µm (4w + 2 µm): need cell_radius <= "
-            f"{p['domain_size'] / 2 - margin:g} µm")
+            f"with a margin of {margin:g} µm (4 interface_width + 2 µm, interface_width = "
+            f"{width} µm): need cell_radius <= {p['domain_size'] / 2 - margin:g} µm")
     nucleus_radius = p["nucleus_radius_ratio"] * radius
     if radius - nucleus_radius < 2 * width:
         raise ValueError(
             f"nucleus_radius_ratio = {p['nucleus_radius_ratio']} puts the nucleus edge "
-            f"({nucleus_radius:g} µm) within 2w = {2 * width:g} µm of the cell edge "
-            f"({radius:g} µm): the nucleus must lie inside the cell, "
+            f"({nucleus_radius:g} µm) within 2 interface_width = {2 * width:g} µm of the "
+            f"cell edge (cell_radius = {radius:g} µm): the nucleus must lie inside the cell, "
             f"nucleus_radius_ratio <= {1 - 2 * width / radius:.4g}")
     geometry = PlaneStress()
     cell = cell_from(p, nucleus_contraction=p["f"])

@@ -94,12 +94,14 @@ def adhesion_failure(**parameters) -> Run:
     margin = 4 * width + p["spot_radius"]
     if edge + margin > p["domain_size"] / 2:
         raise ValueError(f"hexagon_edge = {edge} µm does not fit the domain_size = "
-                         f"{p['domain_size']} µm with a margin of {margin:g} µm (4w + spot "
-                         f"radius): need hexagon_edge <= {p['domain_size'] / 2 - margin:g} µm")
+                         f"{p['domain_size']} µm with a margin of {margin:g} µm (4 "
+                         f"interface_width + spot_radius = 4 × {width} + {p['spot_radius']} "
+                         f"µm): need hexagon_edge <= {p['domain_size'] / 2 - margin:g} µm")
     inradius = edge * np.sqrt(3) / 2
     if p["nucleus_radius"] + 2 * width > inradius:
         raise ValueError(f"nucleus_radius = {p['nucleus_radius']} µm: the nucleus must lie "
-                         f"inside the hexagon (inradius {inradius:.4g} µm) by 2w, "
+                         f"inside the hexagon (hexagon_edge = {edge} µm, inradius "
+                         f"{inradius:.4g} µm) by 2 interface_width = {2 * width:g} µm, "
                          f"nucleus_radius <= {inradius - 2 * width:.4g} µm")
     cell = cell_from(p)
     numerics = numerics_from(p)

@@ -77,19 +77,24 @@ def adhesion_pattern(**parameters) -> Run:
     length = p["domain_width"]
     grid = Grid((p["grid"] // 2, p["grid"]), (length / 2, length))
     width = p["interface_width"]
-    check_interface_width(width, grid, p["grid"], length)
+    check_interface_width(width, grid, p["grid"], length, "domain_width")
     half_width, half_height = p["cell_width"] / 2, p["cell_height"] / 2
     margin = 4 * width + p["spot_radius"]
     if half_width + margin > length / 2 or half_height + margin > length / 4:
         raise ValueError(f"cell_width = {p['cell_width']} µm, cell_height = "
-                         f"{p['cell_height']} µm do not fit the {length} × {length / 2} µm "
-                         f"domain with a margin of {margin:g} µm (4w + spot radius)")
+                         f"{p['cell_height']} µm do not fit the domain_width × domain_width/2 "
+                         f"= {length} × {length / 2} µm domain with a margin of {margin:g} µm "
+                         f"(4 interface_width + spot_radius = 4 × {width} + "
+                         f"{p['spot_radius']} µm)")
     reach = abs(p["nucleus_shift"]) + p["nucleus_radius"] + 2 * width
     if reach > half_width or p["nucleus_radius"] + 2 * width > half_height:
         raise ValueError(f"nucleus_radius = {p['nucleus_radius']} µm with nucleus_shift = "
-                         f"{p['nucleus_shift']} µm: the nucleus must lie inside the cell by "
-                         f"2w (|shift| + R_N + 2w <= {half_width:g} µm and R_N + 2w <= "
-                         f"{half_height:g} µm)")
+                         f"{p['nucleus_shift']} µm: the nucleus must lie inside the cell "
+                         f"(cell_width = {p['cell_width']} µm, cell_height = "
+                         f"{p['cell_height']} µm) by 2 interface_width = {2 * width:g} µm: "
+                         f"|nucleus_shift| + nucleus_radius + 2 interface_width <= "
+                         f"cell_width/2 = {half_width:g} µm and nucleus_radius + 2 "
+                         f"interface_width <= cell_height/2 = {half_height:g} µm")
     cell = cell_from(p)
     numerics = numerics_from(p)
     corners = shapes.rectangle_vertices(p["cell_width"], p["cell_height"])
