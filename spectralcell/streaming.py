@@ -168,6 +168,13 @@ class ResultStream:
         if path.exists() and not overwrite:
             raise FileExistsError(f"{path} exists; pass overwrite=True (CLI: --overwrite) "
                                   "to replace it")
+        if mirror and not overwrite:
+            for left in (checkpoint_path(path), mirror_path(path)):
+                if left.exists():
+                    raise FileExistsError(
+                        f"{left} of an earlier run exists: continue that run with "
+                        f"`spectralcell resume {path}`, or pass overwrite=True (CLI: "
+                        "--overwrite) to start a new one")
         with io.atomic_path(path) as temporary:
             with netCDF4.Dataset(temporary, "w", format="NETCDF4") as nc:
                 nc.createDimension("time", None)

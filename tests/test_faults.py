@@ -397,6 +397,24 @@ def test_interrupt_saves_a_checkpoint_and_resumes(ledger, tmp_path, monkeypatch,
         ledger.intact(np.array_equal(reference[name].values, resumed[name].values), name)
 
 
+def test_a_new_run_does_not_replace_an_earlier_runs_checkpoint(ledger, tmp_path):
+    """The result file of a killed run was deleted, its checkpoint is left:
+    a new run with the same --out refuses to start (the checkpoint could
+    still be resumed) unless told to overwrite."""
+    out = tmp_path / "earlier.nc"
+    setups.adhered_disk(**dict(SMALL, t_end=0.01)).execute(progress=False, out=out,
+                                                           checkpoints=Schedule(steps=1))
+    out.unlink()
+    saved = checkpoint_path(out).read_bytes()
+    ledger.fault()
+    assert cli.main(["run", "adhered-disk", "--out", str(out), "--no-png"]) == 2
+    with pytest.raises(FileExistsError, match="earlier.nc.checkpoint of an earlier run"):
+        setups.adhered_disk(**SMALL).execute(progress=False, out=out)
+    ledger.intact(checkpoint_path(out).read_bytes() == saved, "the earlier checkpoint")
+    resumed = setups.resume(out, progress=False)  # rebuilt from the checkpoint's series
+    assert resumed.sizes["time"] == int(resumed.steps)
+
+
 # -- damaged files -----------------------------------------------------------------
 
 
