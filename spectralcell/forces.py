@@ -17,7 +17,18 @@ from __future__ import annotations
 
 import numpy as np
 
+from . import shapes
 from .params import check_number
+
+
+def interface_direction(fields, saturation: float):
+    """∇h(ρ)/f(h(ρ)) with f(q) = sqrt(1 + ϵ|∇q|²) (MODEL.md), 1/µm, shape
+    ``(2, ny, nx)``: the inward normal of the cell weighted by its interface,
+    with the saturation that keeps it bounded on steep fronts."""
+    rho = fields.rho
+    dh = 6.0 * rho * (1.0 - rho)
+    gradient = dh * fields.grad_rho
+    return gradient / np.sqrt(1.0 + saturation * (gradient[0] ** 2 + gradient[1] ** 2))
 
 
 class ForceTerm:
@@ -30,6 +41,12 @@ class ForceTerm:
 
     def force(self, fields):
         return None
+
+    def at_time(self, time: float) -> None:
+        """Called at the start of every step with the simulation time (s);
+        terms that change with time (plates moving at a constant velocity)
+        update themselves here. Must depend on ``time`` only, so that a
+        resumed run sees the same forces."""
 
     def to_attrs(self) -> dict:
         return {}
@@ -102,3 +119,196 @@ class Suppression(ForceTerm):
 
     def to_attrs(self):
         return {"suppression": self.suppression}
+
+
+class Obstacle(ForceTerm):
+    """A rigid obstacle φ_o(x) (1 inside, tanh edges) and its excluded-volume
+    force on the cell, F_excl = α ρ φ_o² ∇h(ρ)/f(h(ρ)) (MODEL.md).
+
+    ∇h(ρ) points into the cell, so where the obstacle overlaps the cell's
+    edge the force pushes the cell away from it. The obstacle feels the
+    reaction, −∫F_excl dV (:meth:`reaction`).
+
+    Parameters
+    ----------
+    field : ndarray
+        φ_o on the grid, in [0, 1].
+    strength : float
+        α, kPa (> 0; MODEL.md: 6 kPa).
+    saturation : float
+        ϵ of f(q), µm² (the cell's ``saturation``).
+    description : dict, optional
+        Saved with the results.
+    """
+
+    name = "obstacle"
+
+    def __init__(self, field, strength, saturation=0.0025, description=None):
+        field = np.asarray(field, dtype=float)
+        if not np.all(np.isfinite(field)) or field.min() < -1e-12 or field.max() > 1 + 1e-12:
+            raise ValueError("obstacle field must be finite and in [0, 1] everywhere")
+        self.field = field
+        self.strength = check_number("strength", strength, "kPa", 0.0)
+        self.saturation = check_number("saturation", saturation, "µm²", 0.0)
+        self.description = dict(description or {})
+
+    def force(self, fields):
+        if self.strength == 0.0:
+            return None
+        weight = self.strength * fields.rho * self.field * self.field
+        return weight * interface_direction(fields, self.saturation)
+
+    def reaction(self, fields, volume_weight, region=None):
+        """Force of the cell on the obstacle, −∫F_excl dV over ``region`` (a
+        boolean mask; all the grid by default), components (x, y); nN/µm in
+        plane strain (per unit length), nN in axial symmetry."""
+        force = self.force(fields)
+        if force is None:
+            return np.zeros(2)
+        weight = volume_weight if region is None else np.where(region, volume_weight, 0.0)
+        return -np.array([np.sum(force[0] * weight), np.sum(force[1] * weight)])
+
+    def check_clear(self, rho, what: str):
+        """ValueError if the obstacle overlaps the cell (a point where both
+        ρ and φ_o exceed ½); ``what`` names the parameters that place it."""
+        overlap = float(np.max(np.minimum(rho, self.field)))
+        if overlap > 0.5:
+            raise ValueError(f"{what}: the obstacle overlaps the cell at the start "
+                             f"(max min(ρ, φ_o) = {overlap:.3g} > 0.5); move it off the cell")
+
+    def to_attrs(self):
+        return {"strength": self.strength, **self.description}
+
+
+class Plates(Obstacle):
+    """Two rigid parallel plates normal to the grid's second axis (y, or z
+    in axial symmetry), their inner faces at ±``half_gap`` about the
+    centre. On the periodic grid the two plates are one slab through the
+    boundary of the domain.
+
+    The plates move: :meth:`move_to` places them (quasi-static protocols),
+    :meth:`set_velocity` moves them together at a constant speed from a
+    given time (negative: apart).
+
+    Parameters
+    ----------
+    grid : Grid
+    half_gap : float
+        Distance of each plate's face from the centre, µm (> 0).
+    edge_width : float
+        Width of the tanh edge, µm (MODEL.md: w·sqrt(D_o/D_ρ)).
+    strength, saturation : float
+        α (kPa) and ϵ (µm²) of the excluded-volume force.
+    """
+
+    name = "plates"
+
+    def __init__(self, grid, half_gap, edge_width, strength, saturation=0.0025):
+        self.grid = grid
+        self.edge_width = check_number("edge_width", edge_width, "µm", 0.0, low_open=True)
+        self._distance = np.abs(grid.coordinates[1])
+        self.velocity, self._anchor = 0.0, None
+        self.half_gap = None
+        super().__init__(self._field(check_number("half_gap", half_gap, "µm", 0.0,
+                                                  grid.lengths[0] / 2, low_open=True)),
+                         strength, saturation)
+        self.half_gap = float(half_gap)
+
+    def _field(self, half_gap):
+        return shapes.tanh_profile(self._distance - half_gap, self.edge_width)
+
+    def move_to(self, half_gap):
+        """Place the plates' faces at ±``half_gap`` (µm) and stop them."""
+        half_gap = check_number("half_gap", half_gap, "µm", 0.0, self.grid.lengths[0] / 2,
+                                low_open=True)
+        self.velocity, self._anchor = 0.0, None
+        if half_gap != self.half_gap:
+            self.half_gap, self.field = half_gap, self._field(half_gap)
+
+    def set_velocity(self, velocity, start_time, start_half_gap=None):
+        """Move each plate towards the centre at ``velocity`` (µm/s; < 0:
+        apart) from ``start_time`` (s), starting at ``start_half_gap``
+        (default: where they are)."""
+        velocity = check_number("plate_velocity", velocity, "µm/s")
+        start = self.half_gap if start_half_gap is None else start_half_gap
+        self.move_to(start)
+        self.velocity, self._anchor = velocity, (float(start_time), float(start))
+
+    def position_at(self, time):
+        """Half gap at ``time`` (s), µm."""
+        if self._anchor is None or self.velocity == 0.0:
+            return self.half_gap
+        start_time, start = self._anchor
+        return start - self.velocity * (time - start_time)
+
+    def at_time(self, time):
+        if self._anchor is not None and self.velocity != 0.0:
+            position = self.position_at(time)
+            if not 0.0 < position < self.grid.lengths[0] / 2:
+                raise ValueError(f"the plates reached half_gap = {position:g} µm at t = "
+                                 f"{time:g} s: outside 0 < half_gap < "
+                                 f"{self.grid.lengths[0] / 2:g} µm")
+            if position != self.half_gap:
+                self.half_gap, self.field = position, self._field(position)
+
+    def plate_force(self, fields, volume_weight):
+        """Force of the cell on the upper plate along +y (µm ... units of
+        :meth:`Obstacle.reaction`): positive when the cell pushes it away."""
+        return float(self.reaction(fields, volume_weight, self.grid.coordinates[1] > 0)[1])
+
+    def to_attrs(self):
+        return {"strength": self.strength, "half_gap": self.half_gap,
+                "edge_width": self.edge_width, "velocity": self.velocity}
+
+
+class CorticalTension(ForceTerm):
+    """Cortical (surface) tension, F_st = λ_S κ_ρ ∇h(ρ)/f(h(ρ)) (MODEL.md),
+    κ_ρ = −∇·(∇ρ/|∇ρ|) the curvature of the cell's edge.
+
+    With κ|∇ρ| = n·H·n − Δρ (n = ∇ρ/|∇ρ|, H the Hessian), κ∇h(ρ) =
+    h'(ρ) (n·H·n − Δρ) n: no division by a vanishing |∇ρ| away from the
+    interface (|∇ρ|² is floored at ``gradient_floor``). On a disk of radius
+    R, κ = 1/R and the force, along ∇h(ρ), points inwards: the Laplace
+    pressure λ_S/R compresses the cell.
+
+    Parameters
+    ----------
+    tension : float
+        λ_S, nN/µm (>= 0).
+    saturation : float
+        ϵ of f(q), µm².
+    gradient_floor : float
+        Regularisation of |∇ρ|², 1/µm².
+    """
+
+    name = "cortical_tension"
+
+    def __init__(self, tension, saturation=0.0025, gradient_floor=1e-10):
+        self.tension = check_number("surface_tension", tension, "nN/µm", 0.0)
+        self.saturation = check_number("saturation", saturation, "µm²", 0.0)
+        self.gradient_floor = check_number("gradient_floor", gradient_floor, "1/µm²", 0.0,
+                                           low_open=True)
+
+    def curvature(self, fields):
+        """κ_ρ|∇ρ| = n·H·n − Δρ and |∇ρ| (regularised)."""
+        gx, gy = fields.grad_rho
+        hxx, hyy, hxy = fields.hessian_rho
+        norm_sq = gx * gx + gy * gy + self.gradient_floor
+        curvature_gradient = (gx * gx * hxx + gy * gy * hyy + 2 * gx * gy * hxy) / norm_sq \
+            - hxx - hyy
+        return curvature_gradient, np.sqrt(norm_sq)
+
+    def force(self, fields):
+        if self.tension == 0.0:
+            return None
+        curvature_gradient, norm = self.curvature(fields)
+        rho = fields.rho
+        dh = 6.0 * rho * (1.0 - rho)
+        # κ ∇h(ρ) = h'(ρ) (κ|∇ρ|) ∇ρ/|∇ρ|, saturated by f(h(ρ))
+        scale = self.tension * dh * curvature_gradient / norm
+        gradient_h = dh * fields.grad_rho
+        saturation = np.sqrt(1.0 + self.saturation * (gradient_h[0] ** 2 + gradient_h[1] ** 2))
+        return scale / saturation * fields.grad_rho
+
+    def to_attrs(self):
+        return {"surface_tension": self.tension}

@@ -167,6 +167,11 @@ class Model:
                 f"{self.cell.cytoplasm.youngs_modulus:g} kPa, E_N = "
                 f"{self.cell.nucleus.youngs_modulus:g} kPa, forces: {forces})")
 
+    def set_time(self, time: float):
+        """Bring time-dependent force terms (moving plates) to ``time``, s."""
+        for term in self.forces:
+            term.at_time(time)
+
     # -- phase fields ------------------------------------------------------
     def fields(self, rho, psi, hats=None) -> Fields:
         """Transforms and derivatives of the phase fields (2 + 10 FFTs).

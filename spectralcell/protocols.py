@@ -13,17 +13,19 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
-from .forces import ElasticFoundation
+from .forces import ElasticFoundation, Plates
 from .params import check_number
 
 
 class ModelChange:
-    """A change of the model made when a stage begins. ``apply`` must be
-    idempotent: a resumed run applies it again to a freshly built model."""
+    """A change of the model made when a stage begins, at ``time`` (s, the
+    stage's start). ``apply`` must depend only on the model and ``time``: a
+    resumed run applies the changes of every stage already begun again, in
+    order, to a freshly built model."""
 
     name = "change"
 
-    def apply(self, model) -> None:
+    def apply(self, model, time: float = 0.0) -> None:
         raise NotImplementedError
 
     def to_attrs(self) -> dict:
@@ -47,7 +49,7 @@ class ReplaceAdhesion(ModelChange):
     def __init__(self, adhesion, description=None):
         self.term = ElasticFoundation(adhesion, description)
 
-    def apply(self, model):
+    def apply(self, model, time=0.0):
         terms = [f for f in model.forces if isinstance(f, ElasticFoundation)]
         if len(terms) != 1:
             raise ValueError(f"ReplaceAdhesion needs a model with exactly one elastic "
@@ -57,6 +59,69 @@ class ReplaceAdhesion(ModelChange):
 
     def to_attrs(self):
         return {"change": self.name, **self.term.to_attrs()}
+
+
+def plates_of(model) -> Plates:
+    """The model's one :class:`~spectralcell.forces.Plates` term."""
+    terms = [f for f in model.forces if isinstance(f, Plates)]
+    if len(terms) != 1:
+        raise ValueError(f"a plate protocol needs a model with exactly one Plates term, "
+                         f"found {len(terms)}")
+    return terms[0]
+
+
+class MovePlates(ModelChange):
+    """Place the plates' faces at ±``half_gap`` (µm) and hold them there
+    (a quasi-static step: the stage then waits for equilibrium)."""
+
+    name = "move_plates"
+
+    def __init__(self, half_gap):
+        self.half_gap = check_number("half_gap", half_gap, "µm", 0.0, low_open=True)
+
+    def apply(self, model, time=0.0):
+        plates_of(model).move_to(self.half_gap)
+
+    def to_attrs(self):
+        return {"change": self.name, "half_gap": self.half_gap}
+
+
+class PlateVelocity(ModelChange):
+    """Move the plates together at ``velocity`` (µm/s each; negative:
+    apart, a retraction) from the stage's start, starting where the
+    previous motion has brought them at that time."""
+
+    name = "plate_velocity"
+
+    def __init__(self, velocity):
+        self.velocity = check_number("plate_velocity", velocity, "µm/s")
+
+    def apply(self, model, time=0.0):
+        plates = plates_of(model)
+        plates.set_velocity(self.velocity, time, plates.position_at(time))
+
+    def to_attrs(self):
+        return {"change": self.name, "velocity": self.velocity}
+
+
+class RemovePlates(ModelChange):
+    """Take the plates away at once (their force vanishes)."""
+
+    name = "remove_plates"
+
+    def apply(self, model, time=0.0):
+        plates = plates_of(model)
+        plates.move_to(plates.position_at(time))
+        plates.strength = 0.0
+
+
+def quasi_static_stages(half_gaps, duration, label="compress") -> tuple:
+    """Stages that place the plates at each of ``half_gaps`` (µm) in turn and
+    wait for mechanical equilibrium (at most ``duration`` s each): the
+    quasi-static protocol (a compression when the gaps decrease, a
+    retraction when they grow)."""
+    return tuple(Stage(f"{label} {index}", duration, True, (MovePlates(gap),))
+                 for index, gap in enumerate(half_gaps))
 
 
 @dataclass(frozen=True)

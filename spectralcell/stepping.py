@@ -300,6 +300,7 @@ class Stepper:
     def residual(self, state: State) -> float:
         """Equilibrium residual ‖ρ r₀‖/‖ρ b‖ of a state (see module docs)."""
         model = self.model
+        model.set_time(state.time)
         fields = model.fields(state.rho, state.psi)
         mechanics = model.mechanics(fields)
         _, residual_sq, drive_sq = model.force_residual(
@@ -325,6 +326,7 @@ class Stepper:
         ffts = self.ffts_per_step
         if state.phase_hats is None:
             ffts += 2
+        model.set_time(state.time)  # time-dependent terms (moving plates) at the step's start
         fields = model.fields(state.rho, state.psi, state.phase_hats)
         mechanics = model.mechanics(fields)
         u_hat = state.displacement_hat

@@ -323,9 +323,9 @@ class Run:
         stages = self.stage_list()
         self.stage_starts = list(stage_starts)
         # a resumed run: the changes of the stages already begun, made again
-        for begun in stages[:len(self.stage_starts)]:
+        for begun, started in zip(stages, self.stage_starts):
             for change in begun.changes:
-                change.apply(self.model)
+                change.apply(self.model, started)
         diagnostics = dict(self.diagnostics)
         if self.stages:
             diagnostics["stage"] = lambda _state: float(self.current_stage)
@@ -338,7 +338,7 @@ class Run:
                 self.current_stage = index
                 if index >= len(self.stage_starts):  # the stage begins now
                     for change in current.changes:
-                        change.apply(self.model)
+                        change.apply(self.model, state.time)
                     if current.changes:
                         # the forces jump: a multistep method must not reach
                         # back across the change (BDF2 restarts with Euler)

@@ -1,0 +1,186 @@
+"""Obstacles, plates, cortical tension and the plate protocols (confinement I)."""
+
+import math
+
+import numpy as np
+import pytest
+
+from spectralcell import shapes
+from spectralcell.forces import CorticalTension, Obstacle, Plates
+from spectralcell.geometry import PlaneStrain
+from spectralcell.grid import Grid
+from spectralcell.model import Model
+from spectralcell.params import Cell, Material, Numerics
+from spectralcell.protocols import (MovePlates, PlateVelocity, RemovePlates, Stage,
+                                    quasi_static_stages)
+from spectralcell.stepping import Stepper, integrate
+
+GRID = Grid.square(64, 34.0)
+WIDTH = 1.2
+RADIUS = 8.0
+
+
+def _cell(nu=0.3, friction=0.004):
+    material = Material(1.0, nu)
+    return Cell(cytoplasm=material, nucleus=material, active_stress=0.0,
+                interface_width=WIDTH, friction=friction)
+
+
+def _fields(forces, nu=0.3):
+    model = Model(GRID, _cell(nu), PlaneStrain(), forces, Numerics())
+    rho = shapes.disk(GRID, RADIUS, WIDTH)
+    return model, model.fields(rho, shapes.disk(GRID, 3.0, WIDTH))
+
+
+def test_obstacle_pushes_the_cell_away_and_feels_the_reaction():
+    """Plates whose faces cut the disk at y = ±6 µm: the force on the cell
+    points away from each plate (−y at the top, +y at the bottom), it
+    vanishes where the plates do not reach, and the upper plate is pushed
+    up (positive plate force)."""
+    plates = Plates(GRID, 6.0, 0.35, 6.0)
+    model, fields = _fields([plates])
+    force = plates.force(fields)
+    _, yy = GRID.coordinates
+    top, bottom = (yy > 5) & (yy < 9), (yy < -5) & (yy > -9)
+    assert force[1][top].min() < 0 and force[1][top].max() <= 1e-12
+    assert force[1][bottom].max() > 0 and force[1][bottom].min() >= -1e-12
+    far = np.abs(yy) < 3
+    assert np.abs(force[:, far]).max() < 1e-6 * np.abs(force).max()
+    assert plates.plate_force(fields, model.geometry.volume_weight(GRID)) > 0
+    # by symmetry the two plates take equal and opposite forces: no net force
+    total = plates.reaction(fields, model.geometry.volume_weight(GRID))
+    assert abs(total[1]) < 1e-9 * plates.plate_force(fields, GRID.cell_area)
+
+
+def test_obstacle_force_scales_with_strength_and_overlap():
+    model, fields = _fields([])
+    weight = GRID.cell_area
+    forces = [Plates(GRID, gap, 0.35, alpha).plate_force(fields, weight)
+              for gap, alpha in ((7.0, 6.0), (7.0, 12.0), (6.0, 6.0))]
+    assert forces[1] == pytest.approx(2 * forces[0], rel=1e-12)
+    assert forces[2] > forces[0]  # deeper overlap, larger force
+
+
+def test_overlapping_obstacle_is_refused_at_the_start():
+    rho = shapes.disk(GRID, RADIUS, WIDTH)
+    Plates(GRID, RADIUS + 2.0, 0.35, 6.0).check_clear(rho, "plate_clearance = 2 µm")
+    with pytest.raises(ValueError, match="plate_clearance = -3 µm: the obstacle overlaps"):
+        Plates(GRID, RADIUS - 3.0, 0.35, 6.0).check_clear(rho, "plate_clearance = -3 µm")
+
+
+def test_bad_obstacles_are_refused():
+    with pytest.raises(ValueError, match="half_gap"):
+        Plates(GRID, 20.0, 0.35, 6.0)  # beyond the half domain (17 µm)
+    with pytest.raises(ValueError, match="strength"):
+        Plates(GRID, 10.0, 0.35, -1.0)
+    with pytest.raises(ValueError, match="in \\[0, 1\\]"):
+        Obstacle(np.full(GRID.shape, 2.0), 6.0)
+    with pytest.raises(ValueError, match="surface_tension"):
+        CorticalTension(-1.0)
+
+
+def test_tension_curvature_is_one_over_the_radius():
+    """On the disk, κ = (n·H·n − Δρ)/|∇ρ| is 1/R at the interface, and the
+    force integrates to the Laplace pressure λ_S/R around the edge:
+    ∫ F·(−r̂) dA = 2πλ_S (to the saturation f ≈ 1)."""
+    tension = CorticalTension(1.5)
+    model, fields = _fields([tension])
+    curvature_gradient, norm = tension.curvature(fields)
+    r = shapes.radial_distance(GRID)
+    interface = np.abs(r - RADIUS) < 0.5 * WIDTH
+    kappa = (curvature_gradient / norm)[interface]
+    np.testing.assert_allclose(kappa * r[interface], 1.0, rtol=0.03)
+    force = tension.force(fields)
+    xx, yy = GRID.coordinates
+    inward = -(force[0] * xx + force[1] * yy) / np.maximum(r, 1e-12)
+    assert inward[interface].min() > 0  # the tension compresses
+    assert np.sum(inward) * GRID.cell_area == pytest.approx(2 * math.pi * 1.5, rel=0.02)
+
+
+def test_tension_compresses_a_free_disk_as_laplace_pressure():
+    """A free disk under cortical tension λ_S in plane strain is in uniform
+    compression σ_rr = σ_θθ = −λ_S/R, so u_r = −(λ_S/R)(1+ν)(1−2ν) r/E.
+    The diffuse interface moves the effective radius by O(w): 8 %.
+    ξ = 0.04 as in MODEL.md set-up 5 (the tension is explicit: with ξ =
+    0.004 this dt is beyond its stability limit, see docs/model.md)."""
+    nu, tension = 0.3, 1.0
+    numerics = Numerics(dt=0.01, equilibrium_tolerance=1e-4, cg_tolerance=1e-3)
+    model = Model(GRID, _cell(nu, friction=0.04), PlaneStrain(), [CorticalTension(tension)],
+                  numerics)
+    stepper = Stepper(model, numerics)
+    state = stepper.initial_state(shapes.disk(GRID, RADIUS, WIDTH),
+                                  shapes.disk(GRID, 3.0, WIDTH))
+    state, history = integrate(stepper, state, 20.0, until_equilibrium=True, progress=False)
+    assert history.converged
+    xx, yy = GRID.coordinates
+    r = shapes.radial_distance(GRID)
+    u_r = (state.displacement[0] * xx + state.displacement[1] * yy) / np.maximum(r, 1e-12)
+    inside = (r > 2.0) & (r < RADIUS - 2 * WIDTH)
+    slope = np.sum(u_r[inside] * r[inside]) / np.sum(r[inside] ** 2)
+    expected = -(tension / RADIUS) * (1 + nu) * (1 - 2 * nu) / 1.0
+    assert slope == pytest.approx(expected, rel=0.08)
+    # uniform strain: the fit explains the interior displacement
+    assert np.max(np.abs(u_r[inside] - slope * r[inside])) < 0.05 * abs(slope) * RADIUS
+
+
+def test_cell_at_rest_stays_at_rest_between_plates_off_the_cell():
+    numerics = Numerics(dt=0.01)
+    plates = Plates(GRID, RADIUS + 3.0, 0.35, 6.0)
+    model = Model(GRID, _cell(0.48), PlaneStrain(), [plates], numerics)
+    stepper = Stepper(model, numerics)
+    state = stepper.initial_state(shapes.disk(GRID, RADIUS, WIDTH),
+                                  shapes.disk(GRID, 3.0, WIDTH))
+    end, _ = integrate(stepper, state, 0.1, progress=False)
+    # the tanh tails of cell and plates 3 µm apart still touch: ~1e-4 µm
+    assert np.abs(end.displacement).max() < 1e-3
+    assert np.abs(end.rho - state.rho).max() < 1e-3  # the phase fields keep their shape
+
+
+def test_plate_protocols_move_and_record_positions():
+    plates = Plates(GRID, 12.0, 0.35, 6.0)
+    model = Model(GRID, _cell(), PlaneStrain(), [plates], Numerics())
+    MovePlates(11.0).apply(model, 0.0)
+    assert plates.half_gap == 11.0 and plates.velocity == 0.0
+    PlateVelocity(0.5).apply(model, 2.0)
+    model.set_time(4.0)
+    assert plates.half_gap == pytest.approx(10.0)
+    field = plates.field.copy()
+    np.testing.assert_allclose(field, Plates(GRID, 10.0, 0.35, 6.0).field, atol=1e-12)
+    # a later velocity stage starts where the previous motion got to
+    PlateVelocity(-1.0).apply(model, 6.0)  # at t = 6 the plates were at 9 µm
+    model.set_time(7.0)
+    assert plates.half_gap == pytest.approx(10.0)
+    RemovePlates().apply(model, 7.0)
+    assert plates.strength == 0.0
+    stages = quasi_static_stages([10.0, 9.9, 9.8], 5.0)
+    assert [s.changes[0].half_gap for s in stages] == [10.0, 9.9, 9.8]
+    assert all(isinstance(s, Stage) and s.until_equilibrium for s in stages)
+
+
+def test_replaying_plate_changes_gives_the_same_plates():
+    """A resumed run re-applies the changes of the stages begun, each at its
+    stage's start time, to a fresh model: the plates end where they were."""
+    changes = [(MovePlates(11.0), 0.0), (PlateVelocity(0.25), 1.0), (PlateVelocity(-0.5), 3.0)]
+
+    def build():
+        plates = Plates(GRID, 12.0, 0.35, 6.0)
+        return plates, Model(GRID, _cell(), PlaneStrain(), [plates], Numerics())
+
+    first, model = build()
+    for change, start in changes:
+        model.set_time(start)
+        change.apply(model, start)
+    model.set_time(5.0)
+    second, fresh = build()
+    for change, start in changes:
+        change.apply(fresh, start)
+    fresh.set_time(5.0)
+    assert second.half_gap == first.half_gap == pytest.approx(11.0 - 0.5 + 1.0)
+
+
+def test_plates_that_run_out_of_the_domain_stop_the_run():
+    plates = Plates(GRID, 12.0, 0.35, 6.0)
+    model = Model(GRID, _cell(), PlaneStrain(), [plates], Numerics())
+    PlateVelocity(1.0).apply(model, 0.0)
+    with pytest.raises(ValueError, match="half_gap = -1 µm at t = 13 s"):
+        model.set_time(13.0)
