@@ -133,7 +133,8 @@ def _execute(call, out, png, args) -> int:
         print(f"wrote {png}")
     for name in ("edge_displacement_error", "equilibrium_cell_radius",
                  "invagination_depth_top", "invagination_depth_left",
-                 "invagination_depth_right", "relaxation_time", "plateau", "fit_r_squared",
+                 "invagination_depth_right", "relaxation_time", "plateau",
+                 "effective_modulus", "fit_r_squared",
                  "steps", "wall_time"):
         if name in dataset:
             var = dataset[name]

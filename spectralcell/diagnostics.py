@@ -40,6 +40,18 @@ def level_crossing(coordinate, values, level=0.5):
     return float(coordinate[i] + t * (coordinate[i + 1] - coordinate[i]))
 
 
+def cell_height(rho, grid):
+    """Extent of the cell along y through x = 0: the distance between the
+    outermost ρ = ½ crossings above and below the centre, µm (on the
+    column x = 0, the mean of the two columns at x = ±Δx/2)."""
+    j = grid.shape[1] // 2
+    profile = 0.5 * (rho[:, j - 1] + rho[:, j])
+    upper = grid.y > 0
+    top = level_crossing(grid.y[upper], profile[upper])
+    bottom = level_crossing(-grid.y[~upper][::-1], profile[~upper][::-1])
+    return top + bottom
+
+
 def interpolate_at(coordinate, values, position):
     """Linear interpolation of a profile at ``position``."""
     return float(np.interp(position, coordinate, values))

@@ -42,6 +42,11 @@ class ForceTerm:
     def force(self, fields):
         return None
 
+    def step_limit(self, cell, grid) -> float:
+        """Largest stable time step (s) of an explicitly treated term, or
+        ∞ (most terms: they are implicit or harmless)."""
+        return float("inf")
+
     def at_time(self, time: float) -> None:
         """Called at the start of every step with the simulation time (s);
         terms that change with time (plates moving at a constant velocity)
@@ -309,6 +314,21 @@ class CorticalTension(ForceTerm):
         gradient_h = dh * fields.grad_rho
         saturation = np.sqrt(1.0 + self.saturation * (gradient_h[0] ** 2 + gradient_h[1] ** 2))
         return scale / saturation * fields.grad_rho
+
+    #: safety factor of :meth:`step_limit`
+    step_safety = 0.5
+
+    def step_limit(self, cell, grid):
+        """The tension is explicit in time: a ripple of the edge at the grid
+        scale is restored by it faster than the friction lets the material
+        follow within one step. Measured on a free disk (λ_S = 1 nN/µm, ξ =
+        0.004, E = 1 kPa, w = 1.2 µm) the largest stable fixed step is
+        (1.1 to 1.3) ξ Δx²/λ_S at Δx = 0.53 and 0.27 µm; this returns half
+        of ξ Δx²/λ_S."""
+        if self.tension == 0.0:
+            return float("inf")
+        spacing = min(grid.dx, grid.dy)
+        return self.step_safety * cell.friction * spacing * spacing / self.tension
 
     def to_attrs(self):
         return {"surface_tension": self.tension}

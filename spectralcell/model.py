@@ -167,6 +167,12 @@ class Model:
                 f"{self.cell.cytoplasm.youngs_modulus:g} kPa, E_N = "
                 f"{self.cell.nucleus.youngs_modulus:g} kPa, forces: {forces})")
 
+    def step_limit(self) -> float:
+        """Largest stable time step of the explicitly treated force terms, s
+        (∞ when none limits it)."""
+        return min((term.step_limit(self.cell, self.grid) for term in self.forces),
+                   default=float("inf"))
+
     def set_time(self, time: float):
         """Bring time-dependent force terms (moving plates) to ``time``, s."""
         for term in self.forces:

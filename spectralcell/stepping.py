@@ -278,6 +278,7 @@ class Stepper:
 
     def __init__(self, model: Model, numerics: Numerics):
         self.model, self.numerics = model, numerics
+        self._warned_limit = False
         self.scheme = SCHEMES[numerics.scheme]()
         self.stabilisation = 2.0 * model.cell.well_depth
         # phase-field derivatives 10, force residual 8, solve, phase update 4
@@ -320,7 +321,13 @@ class Stepper:
         """
         model, numerics = self.model, self.numerics
         cell, fft = model.cell, model.fft
-        dt = min(state.dt or numerics.dt, numerics.dt)
+        limit = model.step_limit()
+        if limit < numerics.dt and not self._warned_limit:
+            logger.warning("the time step is limited to %.3g s (below dt = %.3g s) by an "
+                           "explicitly treated force (cortical tension: 0.5 ξΔx²/λ_S)",
+                           limit, numerics.dt)
+            self._warned_limit = True
+        dt = min(state.dt or numerics.dt, numerics.dt, limit)
         if dt_limit is not None:
             dt = min(dt, dt_limit)
         ffts = self.ffts_per_step

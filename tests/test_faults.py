@@ -36,6 +36,8 @@ SMALL_SETUPS = {
                              interface_width=1.0, scheme="semi-implicit"),
     "adhesion-pattern": dict(grid=96, interface_width=1.1, cell_height=12.0,
                              nucleus_radius=3.0, scheme="semi-implicit"),
+    "plate-compression": dict(grid=64, domain_size=24.0, cell_radius=6.0, interface_width=0.8,
+                              plate_clearance=0.5),
 }
 
 # anything a user (or a script) might pass: numbers in and out of range,

@@ -184,3 +184,27 @@ def test_plates_that_run_out_of_the_domain_stop_the_run():
     PlateVelocity(1.0).apply(model, 0.0)
     with pytest.raises(ValueError, match="half_gap = -1 µm at t = 13 s"):
         model.set_time(13.0)
+
+
+@pytest.mark.parametrize("safety,stable", [(0.5, True), (8.0, False)])
+def test_tension_step_limit_keeps_large_steps_stable(safety, stable, monkeypatch):
+    """Cortical tension is explicit: with ξ = 0.004 a fixed dt = 0.01 s blows
+    up at once. The step limit 0.5 ξΔx²/λ_S keeps the run stable; 16 times
+    that limit (safety 8) is beyond the measured threshold and fails."""
+    from spectralcell.stepping import NonFiniteError
+
+    monkeypatch.setattr(CorticalTension, "step_safety", safety)
+    numerics = Numerics(dt=0.01, adaptive=0)
+    model = Model(GRID, _cell(0.3), PlaneStrain(), [CorticalTension(1.0)], numerics)
+    stepper = Stepper(model, numerics)
+    state = stepper.initial_state(shapes.disk(GRID, RADIUS, WIDTH),
+                                  shapes.disk(GRID, 3.0, WIDTH))
+    limit = 0.5 * 0.004 * GRID.dx ** 2 / 1.0
+    assert model.step_limit() == pytest.approx(limit * safety / 0.5)
+    if stable:
+        end, history = integrate(stepper, state, 0.3, progress=False)
+        assert max(history.dt) <= model.step_limit() * (1 + 1e-12)
+        assert np.abs(end.displacement).max() < 1.0  # u ≈ 0.5 µm at the edge
+    else:
+        with pytest.raises(NonFiniteError):
+            integrate(stepper, state, 0.3, progress=False)

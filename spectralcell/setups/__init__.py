@@ -10,11 +10,13 @@ from __future__ import annotations
 from . import adhered_disk as _adhered_disk
 from . import adhesion_failure as _adhesion_failure
 from . import adhesion_pattern as _adhesion_pattern
+from . import plate_compression as _plate_compression
 from .base import Parameter, Run, RunFailed, resume
 
 adhered_disk = _adhered_disk.adhered_disk
 adhesion_failure = _adhesion_failure.adhesion_failure
 adhesion_pattern = _adhesion_pattern.adhesion_pattern
+plate_compression = _plate_compression.plate_compression
 
 REGISTRY = {
     _adhered_disk.NAME: (_adhered_disk.adhered_disk, _adhered_disk.PARAMETERS,
@@ -26,6 +28,10 @@ REGISTRY = {
     _adhesion_pattern.NAME: (_adhesion_pattern.adhesion_pattern, _adhesion_pattern.PARAMETERS,
                              "MODEL.md set-up 2: rectangle on four corner spots; invaginated "
                              "arcs, tr Σ along y = 0"),
+    _plate_compression.NAME: (_plate_compression.plate_compression,
+                              _plate_compression.PARAMETERS,
+                              "MODEL.md set-up 4: cell between two plates, quasi-static "
+                              "force–compression curve and contact-law fit"),
 }
 
 
@@ -56,5 +62,5 @@ def from_dataset(dataset) -> Run:
 
 
 __all__ = ["Run", "RunFailed", "Parameter", "adhered_disk", "adhesion_failure",
-           "adhesion_pattern", "names", "get", "parameters",
+           "adhesion_pattern", "plate_compression", "names", "get", "parameters",
            "from_dataset", "resume"]

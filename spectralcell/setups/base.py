@@ -60,10 +60,11 @@ class Parameter:
         return f"{self.name} = {self.default}{unit}  ({allowed}) {self.doc}".rstrip()
 
 
-def numerics_parameters(equilibrium_tolerance: float, tolerance_doc: str) -> tuple:
+def numerics_parameters(equilibrium_tolerance: float, tolerance_doc: str,
+                        error_tolerance: float = 0.0) -> tuple:
     """The numerical parameters every set-up declares (Numerics, see
     :class:`spectralcell.params.Numerics`), with the set-up's default
-    equilibrium tolerance."""
+    equilibrium tolerance (and local time-error tolerance)."""
     from ..params import SCHEMES
 
     return (
@@ -75,7 +76,7 @@ def numerics_parameters(equilibrium_tolerance: float, tolerance_doc: str) -> tup
                   doc="adaptive-step bound on the advective phase-field change"),
         Parameter("adaptive", 1, "1", 0, 1, integer=True,
                   doc="1: shorten steps in fast transients (accuracy); 0: fixed dt"),
-        Parameter("error_tolerance", 0.0, "1", 0.0, 1.0,
+        Parameter("error_tolerance", error_tolerance, "1", 0.0, 1.0,
                   doc="with adaptive: relative local time error per step (0: no error control)"),
         Parameter("time_order", 2, "1", 1, 2, integer=True,
                   doc="mechanics time stepping: 1 backward Euler, 2 BDF2 (implicit-pcg)"),
@@ -268,7 +269,9 @@ class Run:
         output = self._output(out, settings, create=False)
         return self._integrate_and_postprocess(progress, output, history,
                                                stage=settings.get("stage", 0),
-                                               stage_starts=settings.get("stage_starts", []))
+                                               stage_starts=settings.get("stage_starts", []),
+                                               stage_converged=settings.get("stage_converged",
+                                                                            []))
 
     # -- internals -----------------------------------------------------------------
     def _stream_template(self) -> dict:
@@ -309,6 +312,22 @@ class Run:
                                run_settings=settings,
                                displacement_names=self.model.geometry.displacement_names)
 
+    def _snapshot_variables(self, states) -> dict:
+        """Snapshot variables of ``states`` as a streamed run writes them."""
+        template = self._stream_template()
+        dims = ("snapshot",) + tuple(template["coords"])
+        out = {"snapshot_time": ("snapshot", np.array([s.time for s in states]),
+                                 {"units": "s", "long_name": "time of the snapshot"})}
+        components = dict(zip(self.model.geometry.displacement_names, range(2)))
+        for name, (long_name, unit) in template["field_names"].items():
+            if name in components:
+                values = [s.displacement[components[name]] for s in states]
+            else:
+                values = [getattr(s, name) for s in states]
+            out[f"{name}_snapshot"] = (dims, np.stack(values),
+                                       {"units": unit, "long_name": f"{long_name}, snapshot"})
+        return out
+
     def stage_list(self) -> tuple:
         """The stages of the run (one to ``t_end`` when none were given)."""
         from ..protocols import Stage
@@ -317,11 +336,19 @@ class Run:
             return tuple(self.stages)
         return (Stage("run", self.t_end, self.until_equilibrium),)
 
-    def _integrate_and_postprocess(self, progress, output, history, stage=0, stage_starts=()):
+    def _integrate_and_postprocess(self, progress, output, history, stage=0, stage_starts=(),
+                                   stage_converged=()):
         from ..stepping import History, NonFiniteError, integrate
 
         stages = self.stage_list()
         self.stage_starts = list(stage_starts)
+        #: whether each stage ended at equilibrium (True) or at its duration
+        self.stage_converged = list(stage_converged)
+        # without a result file, the states at the ends of a protocol's stages
+        # are kept as snapshots (a streamed run takes them anyway)
+        self._memory_snapshots = [] if output is None and self.stages else None
+        if self._memory_snapshots is not None:
+            self._memory_snapshots.append(self.state)
         # a resumed run: the changes of the stages already begun, made again
         for begun, started in zip(stages, self.stage_starts):
             for change in begun.changes:
@@ -354,6 +381,12 @@ class Run:
                                            until_equilibrium=current.until_equilibrium,
                                            diagnostics=diagnostics, progress=progress,
                                            output=output, history=history)
+                self.stage_converged.append(bool(history.converged))
+                if output is not None:
+                    output.run_settings.update(stage_converged=self.stage_converged)
+                if self._memory_snapshots is not None and \
+                        state.time != self._memory_snapshots[-1].time:
+                    self._memory_snapshots.append(state)
         except NonFiniteError as error:
             self.final_state, self.history = error.state, error.history
             dataset = self._finish(output, error.state, error.history,
@@ -381,7 +414,11 @@ class Run:
         """The set-up's dataset; with a stream, its time series and snapshots
         are read back from the file (the History holds none)."""
         if output is None:
-            return self.postprocess(self, state, history, elapsed)
+            dataset = self.postprocess(self, state, history, elapsed)
+            if self._memory_snapshots:
+                dataset = dataset.assign(self._snapshot_variables(self._memory_snapshots))
+                dataset = dataset.set_coords("snapshot_time")
+            return dataset
         series = output.stream.series(output.records)
         # arrays, not lists: a run of 10⁵ steps would otherwise hold ~40 MB of
         # Python floats while the dataset is made

@@ -1,0 +1,95 @@
+"""Set-up 4 (plate compression) at a small size: the quasi-static protocol,
+its independence of dt and of the equilibrium tolerance, reversibility, the
+output contract."""
+
+import numpy as np
+import pytest
+import xarray as xr
+
+import spectralcell as sc
+from spectralcell.streaming import Schedule
+
+SMALL = dict(grid=64, domain_size=24.0, cell_radius=6.0, interface_width=0.8,
+             plate_clearance=0.5)
+
+
+@pytest.fixture(scope="module")
+def reference():
+    return sc.setups.plate_compression(**SMALL, retract=1).execute(progress=False)
+
+
+def test_force_grows_with_compression_and_matches_the_time_series(reference):
+    ds = reference
+    force, compression = ds.plate_force.values, ds.compression.values
+    assert ds.sizes["compression"] == 3 and np.all(ds.step_converged.values == 1)
+    assert np.all(np.diff(compression) > 0) and np.all(np.diff(force) > 0)
+    assert force[0] > 0
+    # F = (F/L)·L with L = 4/3 R_C
+    np.testing.assert_allclose(force, ds.plate_force_per_length.values * 8.0, rtol=1e-12)
+    assert float(ds.cylinder_length) == pytest.approx(8.0)
+    # the curve holds the last record of each step of the time series
+    ends = [np.nonzero(ds.stage.values == i)[0][-1] for i in range(3)]
+    np.testing.assert_array_equal(ds.plate_force.values, ds.upper_plate_force.values[ends])
+    np.testing.assert_allclose(ds.plate_face.values, ds.plate_position.values[ends])
+    # the plates moved one grid spacing per step from R_C + clearance, the last
+    # step shortened to stop at max_compression: R_C (1 − 0.1)
+    np.testing.assert_allclose(ds.plate_face.values, [6.125, 5.75, 5.4])
+    assert ds.compression.attrs["units"] == "1" and ds.plate_force.attrs["units"] == "nN"
+
+
+def test_retraction_retraces_the_loading_curve(reference):
+    """Linear elasticity has no hysteresis: with the plates back at a
+    position of the loading, force and compression are those of the loading
+    (within 2 %, by which the interface path differs)."""
+    ds = reference
+    faces = list(ds.plate_face.values)
+    back = ds.retraction_plate_face.values
+    assert list(back) == [5.75, 6.125, 6.5]
+    for index, face in enumerate(back[:2]):
+        loading = faces.index(face)
+        assert float(ds.retraction_plate_force[index]) == pytest.approx(
+            float(ds.plate_force[loading]), rel=0.02)
+        assert float(ds.retraction_compression[index]) == pytest.approx(
+            float(ds.compression[loading]), rel=0.02)
+    assert float(ds.retraction_plate_force[-1]) < float(ds.plate_force[0])  # back at the start
+
+
+def test_snapshots_at_the_end_of_every_step(reference):
+    ds = reference
+    assert ds.sizes["snapshot"] == 1 + 6  # the initial state and six step ends
+    np.testing.assert_array_equal(ds.rho_snapshot.values[-1], ds.rho.values)
+
+
+@pytest.mark.parametrize("change", [dict(dt=0.002), dict(equilibrium_tolerance=1e-4)],
+                         ids=["dt", "equilibrium_tolerance"])
+def test_quasi_static_forces_do_not_depend_on_dt_or_tolerance(change):
+    """The issue's check: within 1 % (the step's local error is controlled,
+    error_tolerance = 3e-5; without it dt = 0.01 s is 3 % off)."""
+    base = sc.setups.plate_compression(**SMALL).execute(progress=False)
+    other = sc.setups.plate_compression(**SMALL, **change).execute(progress=False)
+    np.testing.assert_allclose(other.plate_force.values, base.plate_force.values, rtol=0.01)
+    np.testing.assert_allclose(other.compression.values, base.compression.values, rtol=0.01)
+
+
+def test_streamed_run_gives_the_in_memory_curve(tmp_path, reference):
+    out = tmp_path / "plates.nc"
+    streamed = sc.setups.plate_compression(**SMALL, retract=1).execute(
+        progress=False, out=out, checkpoints=Schedule(steps=200))
+    for name in ("plate_force", "compression", "retraction_plate_force", "step_converged"):
+        np.testing.assert_array_equal(streamed[name].values, reference[name].values)
+    with xr.open_dataset(out) as back:
+        assert back.attrs["setup"] == "plate-compression"
+        np.testing.assert_array_equal(back.snapshot_time.values, reference.snapshot_time.values)
+
+
+@pytest.mark.parametrize("given,match", [
+    (dict(plate_clearance=-1.0), "plate_clearance"),
+    (dict(cell_radius=11.0), "cell_radius = 11.0 µm with plate_clearance"),
+    (dict(nucleus_volume_fraction=0.95), "nucleus_volume_fraction"),
+    (dict(poisson_ratio=0.5), "poisson_ratio"),
+    (dict(geometry="axisymmetric"), "geometry"),
+    (dict(max_compression=0.7), "max_compression"),
+])
+def test_bad_plate_input(given, match):
+    with pytest.raises((ValueError, TypeError), match=match):
+        sc.setups.plate_compression(**{**SMALL, **given})
