@@ -274,7 +274,9 @@ class CorticalTension(ForceTerm):
     h'(ρ) (n·H·n − Δρ) n: no division by a vanishing |∇ρ| away from the
     interface (|∇ρ|² is floored at ``gradient_floor``). On a disk of radius
     R, κ = 1/R and the force, along ∇h(ρ), points inwards: the Laplace
-    pressure λ_S/R compresses the cell.
+    pressure λ_S/R compresses the cell. In axial symmetry κ is the mean
+    curvature of the surface of revolution (the Laplacian has the term
+    (1/r)∂_r ρ): 2/R on a sphere.
 
     Parameters
     ----------
@@ -301,6 +303,9 @@ class CorticalTension(ForceTerm):
         norm_sq = gx * gx + gy * gy + self.gradient_floor
         curvature_gradient = (gx * gx * hxx + gy * gy * hyy + 2 * gx * gy * hxy) / norm_sq \
             - hxx - hyy
+        if getattr(fields, "inverse_radius", None) is not None:
+            # axial symmetry: the Laplacian has (1/r)∂_r ρ, and κ the azimuthal curvature
+            curvature_gradient = curvature_gradient - fields.inverse_radius * gx
         return curvature_gradient, np.sqrt(norm_sq)
 
     def force(self, fields):

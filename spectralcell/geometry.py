@@ -21,6 +21,13 @@ class Geometry:
     displacement_names = ("u_x", "u_y")
     #: dims of a field in outputs
     dims = ("y", "x")
+    #: True for the mirrored (r, z) grid of axial symmetry
+    axisymmetric = False
+
+    def output_columns(self, grid) -> slice:
+        """The grid columns that outputs hold (all of them; axial symmetry:
+        the physical half-plane r > 0)."""
+        return slice(None)
 
     def lame(self, material, thickness=1.0):
         """(λ, μ) of a :class:`~spectralcell.params.Material` in this geometry."""
@@ -64,12 +71,41 @@ class PlaneStrain(_Plane):
     name = "plane-strain"
 
 
-GEOMETRY_CLASSES = {cls.name: cls for cls in (PlaneStress, PlaneStrain)}
+class Axisymmetric(Geometry):
+    """A body of revolution about the z axis, on the (r, z) half-plane.
+
+    The grid's first axis (x) is r, mirrored: the periodic grid holds
+    r ∈ (−L/2, L/2) with scalars and u_z even in r and u_r odd, and, being
+    staggered, no point on r = 0, so 1/r stays finite. The second axis (y)
+    is z. Displacement components are ``(u_r, u_z)``; strain has the hoop
+    component ε_θθ = u_r/r, the divergence of the stress the terms
+    (σ_rr − σ_θθ)/r and σ_rz/r, volumes 2πr dr dz (on the mirrored grid each
+    point carries π|r| Δr Δz, so that a sum over the whole grid is the
+    physical integral). Requires ν < 0.5. Outputs hold the half-plane r > 0.
+    """
+
+    name = "axisymmetric"
+    displacement_names = ("u_r", "u_z")
+    dims = ("z", "r")
+    axisymmetric = True
+
+    def volume_weight(self, grid):
+        return np.pi * np.abs(grid.coordinates[0]) * grid.dx * grid.dy
+
+    @staticmethod
+    def radius(grid) -> np.ndarray:
+        """Signed r of the grid columns (1D, length nx): odd in r."""
+        return grid.x
+
+    def output_columns(self, grid) -> slice:
+        return slice(grid.shape[1] // 2, None)
+
+
+GEOMETRY_CLASSES = {cls.name: cls for cls in (PlaneStress, PlaneStrain, Axisymmetric)}
 
 
 def make_geometry(name: str) -> Geometry:
     """Geometry instance by name."""
     if name not in GEOMETRY_CLASSES:
-        raise ValueError(f"geometry = {name!r} is not one of {sorted(GEOMETRY_CLASSES)} "
-                         "(axisymmetric is not implemented yet)")
+        raise ValueError(f"geometry = {name!r} is not one of {sorted(GEOMETRY_CLASSES)}")
     return GEOMETRY_CLASSES[name]()

@@ -30,17 +30,19 @@ def field_dataset(state, model, stress_trace=None) -> xr.Dataset:
     """The fields of one state on the grid's coordinates (no time axis)."""
     grid, geometry = model.grid, model.geometry
     dims = geometry.dims
+    cols = geometry.output_columns(grid)   # axial symmetry: the half-plane r > 0
     coords = {dims[0]: (dims[0], grid.y, {"units": units.LENGTH, "long_name": dims[0]}),
-              dims[1]: (dims[1], grid.x, {"units": units.LENGTH, "long_name": dims[1]})}
+              dims[1]: (dims[1], grid.x[cols], {"units": units.LENGTH, "long_name": dims[1]})}
     data = {}
     for name, (long_name, unit) in FIELD_LONG_NAMES.items():
-        data[name] = (dims, getattr(state, name), {"units": unit, "long_name": long_name})
+        data[name] = (dims, getattr(state, name)[:, cols],
+                      {"units": unit, "long_name": long_name})
     for component, name in enumerate(geometry.displacement_names):
-        data[name] = (dims, state.displacement[component],
+        data[name] = (dims, state.displacement[component][:, cols],
                       {"units": units.LENGTH, "long_name": f"displacement {name}"})
     if stress_trace is None:
         stress_trace = model.stress_trace(state.rho, state.psi, state.displacement)
-    data["stress_trace"] = (dims, stress_trace, {
+    data["stress_trace"] = (dims, stress_trace[:, cols], {
         "units": units.stress_unit(geometry.name),
         "long_name": "trace of the phase-field stress tr Σ (incl. active stress)"})
     return xr.Dataset(data, coords=coords)

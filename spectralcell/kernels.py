@@ -340,3 +340,31 @@ def add_scaled(target, source, beta):
     flat_t, flat_s = target.ravel(), source.ravel()
     for i in range(flat_t.size):
         flat_t[i] = flat_s[i] + beta * flat_t[i]
+
+
+# -- axial symmetry ----------------------------------------------------------------
+
+
+@_jit
+def axisymmetric_stress(strain, u_r, inverse_r, mu, lam, active, stress, hoop):
+    """Stress of the (r, z) grid from the real strain (ε_rr, ε_zz, ε_rz) and
+    u_r: σ_rr, σ_zz, σ_rz into ``stress`` and the terms of ∇·σ that are not
+    derivatives, (σ_rr − σ_θθ)/r and σ_rz/r, into ``hoop``, with
+    ε_θθ = u_r/r, σ = 2με + (λ tr ε + s) 1 and tr ε = ε_rr + ε_zz + ε_θθ.
+    ``inverse_r`` is 1/r of the columns (signed: the grid mirrors r)."""
+    ny, nx = mu.shape
+    for j in range(ny):
+        for i in range(nx):
+            inv = inverse_r[i]
+            err = strain[0, j, i]
+            ezz = strain[1, j, i]
+            ett = u_r[j, i] * inv
+            m2 = 2.0 * mu[j, i]
+            isotropic = lam[j, i] * (err + ezz + ett) + active[j, i]
+            srr = m2 * err + isotropic
+            srz = m2 * strain[2, j, i]
+            stress[0, j, i] = srr
+            stress[1, j, i] = m2 * ezz + isotropic
+            stress[2, j, i] = srz
+            hoop[0, j, i] = (srr - (m2 * ett + isotropic)) * inv
+            hoop[1, j, i] = srz * inv

@@ -73,6 +73,9 @@ class Fields:
     hessian_psi: np.ndarray
     _h_rho: np.ndarray = None
     _h_psi: np.ndarray = None
+    #: 1/r of the grid columns in axial symmetry (signed, shape (nx,)); None
+    #: in the plane geometries
+    inverse_radius: np.ndarray | None = None
 
     @property
     def h_rho(self):
@@ -160,6 +163,13 @@ class Model:
         self._kxd = np.ascontiguousarray(grid.kx_derivative[0])
         self._kyd = np.ascontiguousarray(grid.ky_derivative[:, 0])
         self._zeros = np.zeros(grid.shape)
+        self.axisymmetric = bool(geometry.axisymmetric)
+        if self.axisymmetric:
+            radius = np.ascontiguousarray(geometry.radius(grid), dtype=float)
+            self._inverse_r = 1.0 / radius
+            self._abs_r = np.abs(radius)
+        else:
+            self._inverse_r = self._abs_r = None
 
     def __repr__(self):
         forces = ", ".join(type(f).__name__ for f in self.forces)
@@ -199,7 +209,7 @@ class Model:
 
         derivatives = fft.inverse_each(10, fill)
         return Fields(rho, psi, hats, derivatives[0:2], derivatives[2:4],
-                      derivatives[4:7], derivatives[7:10])
+                      derivatives[4:7], derivatives[7:10], inverse_radius=self._inverse_r)
 
     def curvature_compensation(self, grad, hessian):
         """n·H·n − Δφ = κ|∇φ| (1/µm²), n = ∇φ/|∇φ| regularised where ∇φ ≈ 0."""
@@ -253,14 +263,31 @@ class Model:
                          2.0 * mu * strain[1] + trace_term,
                          2.0 * mu * strain[2]])
 
-    def stress_divergence(self, displacement_hat, mechanics: Mechanics, active=True):
-        """∇·Σ(u) in real space from û (8 FFTs) and the real strain used."""
+    def stress_divergence(self, displacement_hat, mechanics: Mechanics, active=True,
+                          displacement=None):
+        """∇·Σ(u) in real space from û (8 FFTs) and the real strain used.
+
+        In axial symmetry the real u (``displacement``) is needed too, for
+        ε_θθ = u_r/r; the divergence then has the terms (σ_rr − σ_θθ)/r and
+        σ_rz/r."""
         fft = self.fft
         kxd, kyd, scale = self._kxd, self._kyd, fft.inverse_scale
         strain = fft.inverse_each(3, lambda component, out: kernels.strain_hat(
             displacement_hat, component, kxd, kyd, scale, out))
         mu, lam = mechanics.shear_modulus, mechanics.lame_lambda
         active_stress = mechanics.active_stress if active else self._zeros
+        if self.axisymmetric:
+            if displacement is None:
+                displacement = fft.inverse(displacement_hat)
+            strain = strain.copy()  # the scratch of inverse_each is reused below
+            stress, hoop = fft.empty_real((3,)), np.empty((2,) + self.grid.shape)
+            kernels.axisymmetric_stress(strain, displacement[0], self._inverse_r, mu, lam,
+                                        active_stress, stress, hoop)
+            stress_hat = fft.forward(stress)
+            divergence = fft.inverse_each(2, lambda component, out: kernels.divergence_hat(
+                stress_hat, component, kxd, kyd, scale, out)).copy()
+            divergence += hoop
+            return divergence, strain
         stress_hat = fft.forward_each(3, lambda component, out: kernels.stress_component(
             strain, mu, lam, active_stress, component, out))
         divergence = fft.inverse_each(2, lambda component, out: kernels.divergence_hat(
@@ -272,7 +299,8 @@ class Model:
         """Force imbalance r₀ = ∇·Σ + F_tot at u (nN/µm³ in plane stress), i.e.
         ξ ∂t u, and the squared norms Σ(ρ r₀)², Σ(ρ b)² of it and of the
         driving force b (see :meth:`driving_force`)."""
-        divergence, _ = self.stress_divergence(displacement_hat, mechanics)
+        divergence, _ = self.stress_divergence(displacement_hat, mechanics,
+                                               displacement=displacement)
         residual = self.fft.empty_real((2,))
         sums = kernels.force_residual(divergence, mechanics.stiffness, displacement, fields.rho,
                                       fields.psi, fields.grad_rho, fields.grad_psi,
@@ -297,7 +325,8 @@ class Model:
 
     def apply_operator(self, displacement, displacement_hat, mechanics: Mechanics, mass):
         """(mass + K) u − ∇·(C:ε(u)), the implicit mechanics operator A."""
-        divergence, _ = self.stress_divergence(displacement_hat, mechanics, active=False)
+        divergence, _ = self.stress_divergence(displacement_hat, mechanics, active=False,
+                                               displacement=displacement)
         return (mass + mechanics.stiffness) * displacement - divergence
 
     def reference_moduli(self, mechanics: Mechanics, factor: float = 0.55):
@@ -324,7 +353,8 @@ class Model:
 
     # -- diagnostics on the model ------------------------------------------
     def stress_trace(self, rho, psi, displacement):
-        """tr Σ (in-plane trace, incl. the active part), nN/µm in plane stress.
+        """tr Σ (in-plane trace, incl. the active part), nN/µm in plane stress;
+        in axial symmetry the full trace σ_rr + σ_zz + σ_θθ.
 
         σ_xx + σ_yy = 2(μ + λ) ∇·u + 2 s for the isotropic σ = 2με + λ tr ε 1 + s 1:
         three FFTs (û and ∇·u), cheap enough for a diagnostic of every step.
@@ -339,4 +369,8 @@ class Model:
         divergence = self.fft.inverse(1j * self.grid.kx_derivative * u_hat[0]
                                       + 1j * self.grid.ky_derivative * u_hat[1],
                                       overwrite_input=True)
+        if self.axisymmetric:
+            # tr Σ = σ_rr + σ_zz + σ_θθ = (2μ + 3λ) tr ε + 3s, tr ε = ∇·u + u_r/r
+            trace = divergence + displacement[0] * self._inverse_r
+            return (2.0 * mu + 3.0 * lam) * trace + 3.0 * active
         return 2.0 * (mu + lam) * divergence + 2.0 * active

@@ -184,6 +184,9 @@ class PreconditionedCG(MechanicsScheme):
     ffts_per_iteration = 14
 
     def solve(self, model, mechanics, residual, mass, numerics, floor=0.0, guess=None):
+        if model.axisymmetric:
+            return self._solve_axisymmetric(model, mechanics, residual, mass, numerics, floor,
+                                            guess)
         fft = model.fft
         reference = model.reference_moduli(mechanics, self.reference_factor)
         jacobi = self.jacobi(model, mechanics, mass) if self.additive else None
@@ -239,26 +242,103 @@ class PreconditionedCG(MechanicsScheme):
                            numerics.cg_max_iterations, math.sqrt(_dot(r, r)) / norm0)
         return increment, iterations, None
 
+    def _solve_axisymmetric(self, model, mechanics, residual, mass, numerics, floor, guess):
+        """Axial symmetry: A is symmetric only in the r-weighted inner
+        product, and its discrete spectral form (accurate, with the 1/r terms)
+        only approximately; an exactly symmetric energy form, Bᵀ|r|CB, was
+        tried and found inaccurate next to the axis, where |r| has a kink
+        (its increments made the time stepping diverge). So the system is
+        solved as it is, by BiCGSTAB (van der Vorst 1992, right-preconditioned;
+        no symmetry needed) with the preconditioner of the plane solve plus
+        the hoop stiffness (λ + 2μ)/r² on the u_r diagonal. Each iteration
+        applies A and the preconditioner twice (28 FFTs), counted as two
+        iterations.
+        """
+        fft = model.fft
+        reference = model.reference_moduli(mechanics, self.reference_factor)
+        jacobi = self.jacobi(model, mechanics, mass, model._inverse_r)
+
+        def precondition(r):
+            z_hat = model.reference_inverse(fft.forward(r), mass, *reference, overwrite=True)
+            z = fft.inverse(z_hat * fft.inverse_scale, overwrite_input=True, normalise=False)
+            z += jacobi * r
+            return z
+
+        def operator(p):
+            return model.apply_operator(p, fft.forward(p), mechanics, mass)
+
+        norm0 = math.sqrt(_dot(residual, residual))
+        if norm0 == 0.0 or norm0 <= floor:
+            return np.zeros_like(residual), 0, None
+        target = max(numerics.cg_tolerance * norm0, floor)
+        iterations = 0
+        if guess is not None:
+            increment = guess.copy()
+            r = residual - operator(increment)
+            iterations = 1
+            if math.sqrt(_dot(r, r)) <= target:
+                return increment, iterations, None
+        else:
+            increment = np.zeros_like(residual)
+            r = residual.copy()
+        shadow = r.copy()
+        rho_old = alpha = omega = 1.0
+        v = np.zeros_like(r)
+        p = np.zeros_like(r)
+        while iterations < numerics.cg_max_iterations:
+            rho = _dot(shadow, r)
+            if rho == 0.0:
+                break
+            beta = (rho / rho_old) * (alpha / omega)
+            p = r + beta * (p - omega * v)
+            y = precondition(p)
+            v = operator(y)
+            alpha = rho / _dot(shadow, v)
+            s = r - alpha * v
+            iterations += 1
+            if math.sqrt(_dot(s, s)) <= target:
+                increment += alpha * y
+                r = s
+                break
+            z = precondition(s)
+            t = operator(z)
+            tt = _dot(t, t)
+            omega = _dot(t, s) / tt if tt > 0 else 0.0
+            increment += alpha * y + omega * z
+            r = s - omega * t
+            iterations += 1
+            if math.sqrt(_dot(r, r)) <= target or omega == 0.0:
+                break
+            rho_old = rho
+        else:
+            logger.warning("BiCGSTAB stopped at cg_max_iterations = %d with relative residual "
+                           "%.3g", numerics.cg_max_iterations, math.sqrt(_dot(r, r)) / norm0)
+        return increment, iterations, None
+
     additive = True
     #: fraction of the stiffest moduli taken as the Fourier reference (CG is
     #: stable with any; a softer reference suits the soft cytoplasm better)
     reference_factor = 0.05
 
     @staticmethod
-    def jacobi(model, mechanics, mass):
+    def jacobi(model, mechanics, mass, inverse_r=None):
         """Inverse of the diagonal of A (pointwise, both components).
 
         For Fourier differentiation the diagonal of −∇·(C ∇) at a point is the
         local modulus times the grid mean of k²: (λ + 2μ)⟨k_x²⟩ + μ⟨k_y²⟩ for
-        u_x (and x ↔ y for u_y), ⟨k²⟩ = (π/Δ)²/3.
+        u_x (and x ↔ y for u_y), ⟨k²⟩ = (π/Δ)²/3. With ``inverse_r`` (axial
+        symmetry, 1/r) the u_r row also has the hoop stiffness (λ + 2μ)/r².
         """
         grid = model.grid
         mean_kx2 = (np.pi / grid.dx) ** 2 / 3.0
         mean_ky2 = (np.pi / grid.dy) ** 2 / 3.0
         mu, lam = mechanics.shear_modulus, mechanics.lame_lambda
         base = mass + mechanics.stiffness
-        return np.stack([1.0 / (base + (lam + 2 * mu) * mean_kx2 + mu * mean_ky2),
-                         1.0 / (base + mu * mean_kx2 + (lam + 2 * mu) * mean_ky2)])
+        first = base + (lam + 2 * mu) * mean_kx2 + mu * mean_ky2
+        second = base + mu * mean_kx2 + (lam + 2 * mu) * mean_ky2
+        if inverse_r is not None:
+            first = first + (lam + 2 * mu) * inverse_r * inverse_r
+        return np.stack([1.0 / first, 1.0 / second])
 
 
 SCHEMES = {cls.name: cls for cls in (ConstantReference, PreconditionedCG)}
@@ -279,6 +359,10 @@ class Stepper:
     def __init__(self, model: Model, numerics: Numerics):
         self.model, self.numerics = model, numerics
         self._warned_limit = False
+        if model.geometry.axisymmetric and numerics.scheme != "implicit-pcg":
+            raise ValueError(f"scheme = {numerics.scheme!r} is not available in axial symmetry: "
+                             "its 1/r terms would be explicit and limit dt near the axis; use "
+                             "scheme = 'implicit-pcg'")
         self.scheme = SCHEMES[numerics.scheme]()
         self.stabilisation = 2.0 * model.cell.well_depth
         # phase-field derivatives 10, force residual 8, solve, phase update 4

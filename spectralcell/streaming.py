@@ -434,17 +434,20 @@ class StreamingOutput:
     run_settings : dict
         Saved in the checkpoint (set-up name, parameters, t_end, schedules).
     displacement_names : tuple of str
+    columns : slice
+        The grid columns saved (axial symmetry: the half-plane r > 0).
     """
 
     def __init__(self, stream: ResultStream, *, field_names: dict, flush: Schedule,
                  snapshots: Schedule | None, checkpoints: Schedule | None, run_settings: dict,
-                 displacement_names=("u_x", "u_y")):
+                 displacement_names=("u_x", "u_y"), columns=slice(None)):
         self.stream = stream
         self.field_names = field_names
         self.flush_schedule, self.snapshot_schedule = flush, snapshots
         self.checkpoint_schedule = checkpoints
         self.run_settings = run_settings
         self.displacement_names = displacement_names
+        self.columns = columns
         self.rows: list[dict] = []
         self.pending_snapshots: list = []
         self.records, self.snapshot_count = stream.counts()
@@ -462,7 +465,8 @@ class StreamingOutput:
         fields = {"rho": state.rho, "psi": state.psi}
         for component, name in enumerate(self.displacement_names):
             fields[name] = state.displacement[component]
-        return {name: values for name, values in fields.items() if name in self.field_names}
+        return {name: values[:, self.columns] for name, values in fields.items()
+                if name in self.field_names}
 
     def _snapshot(self, state):
         self.pending_snapshots.append((state.time, self.snapshot_fields(state)))

@@ -281,8 +281,9 @@ class Run:
 
         model = self.model
         grid, dims = model.grid, model.geometry.dims
+        cols = model.geometry.output_columns(grid)
         coords = {dims[0]: (grid.y, {"units": "µm", "long_name": dims[0]}),
-                  dims[1]: (grid.x, {"units": "µm", "long_name": dims[1]})}
+                  dims[1]: (grid.x[cols], {"units": "µm", "long_name": dims[1]})}
         fields = dict(io.FIELD_LONG_NAMES)
         for name in model.geometry.displacement_names:
             fields[name] = (f"displacement {name}", "µm")
@@ -310,7 +311,8 @@ class Run:
                                snapshots=schedule(settings["snapshots"]),
                                checkpoints=schedule(settings["checkpoints"]),
                                run_settings=settings,
-                               displacement_names=self.model.geometry.displacement_names)
+                               displacement_names=self.model.geometry.displacement_names,
+                               columns=self.model.geometry.output_columns(self.model.grid))
 
     def _snapshot_variables(self, states) -> dict:
         """Snapshot variables of ``states`` as a streamed run writes them."""
@@ -319,11 +321,12 @@ class Run:
         out = {"snapshot_time": ("snapshot", np.array([s.time for s in states]),
                                  {"units": "s", "long_name": "time of the snapshot"})}
         components = dict(zip(self.model.geometry.displacement_names, range(2)))
+        cols = self.model.geometry.output_columns(self.model.grid)
         for name, (long_name, unit) in template["field_names"].items():
             if name in components:
-                values = [s.displacement[components[name]] for s in states]
+                values = [s.displacement[components[name]][:, cols] for s in states]
             else:
-                values = [getattr(s, name) for s in states]
+                values = [getattr(s, name)[:, cols] for s in states]
             out[f"{name}_snapshot"] = (dims, np.stack(values),
                                        {"units": unit, "long_name": f"{long_name}, snapshot"})
         return out
