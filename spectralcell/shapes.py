@@ -45,6 +45,20 @@ def edge_width(interface_width, diffusion, cell_diffusion):
     return interface_width * np.sqrt(diffusion / cell_diffusion)
 
 
+def ellipse(grid, semi_x, semi_y, width):
+    """An ellipse with semi-axes ``semi_x``, ``semi_y`` (µm) centred on the
+    origin, with a tanh edge. The signed distance is approximated to first
+    order, s ≈ −F/|∇F| with F = sqrt((x/a)² + (y/b)²) − 1, exact on the axes
+    and within a few % of the true distance near the edge for b/a ≥ ½."""
+    xx, yy = grid.coordinates
+    level = np.sqrt((xx / semi_x) ** 2 + (yy / semi_y) ** 2)
+    # |∇F| = sqrt(x²/a⁴ + y²/b⁴)/level, so −F/|∇F| = (1 − level) level/sqrt(...)
+    slope = np.sqrt((xx / semi_x ** 2) ** 2 + (yy / semi_y ** 2) ** 2)
+    signed = np.where(slope > 0, (1.0 - level) * level / np.maximum(slope, 1e-300),
+                      min(semi_x, semi_y))
+    return tanh_profile(signed, width)
+
+
 def polygon_signed_distance(grid, vertices):
     """Signed distance to a convex polygon (µm, positive inside).
 

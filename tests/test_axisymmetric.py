@@ -151,11 +151,12 @@ def test_sphere_under_uniform_radial_load():
     """A free sphere under cortical tension λ_S feels the Laplace pressure
     p = 2λ_S/R (mean curvature 2/R): uniform compression, u = −p(1−2ν)/E x
     in every direction. (The cylinder of the plane-strain test has
-    p = λ_S/R and (1+ν)(1−2ν).) Radial and axial strain agree to 0.1 %;
-    their value is 7.8 % above the sharp-interface one at w/R = 0.13 (the
-    diffuse interface, see docs/validation.md), tested within 10 %."""
-    radius, tension = 6.0, 1.0
-    numerics = Numerics(dt=0.01, equilibrium_tolerance=5e-4, cg_tolerance=1e-3)
+    p = λ_S/R and (1+ν)(1−2ν).) λ_S is small enough for a strain of 1 %.
+    Radial and axial strain agree to 0.1 %; their value is 4.8 % below the
+    sharp-interface one at w = 0.8 µm and 3.75 % at 0.6 µm (128²): the
+    diffuse interface, linear in w. Tested within 6 %."""
+    radius, tension = 6.0, 0.1
+    numerics = Numerics(dt=0.01, equilibrium_tolerance=2e-4, cg_tolerance=1e-3)
     model = _model([CorticalTension(tension)], friction=0.04, numerics=numerics)
     stepper = Stepper(model, numerics)
     state = stepper.initial_state(shapes.disk(GRID, radius, 0.8), shapes.disk(GRID, 2.0, 0.8))
@@ -168,7 +169,7 @@ def test_sphere_under_uniform_radial_load():
     slopes = [np.sum(state.displacement[c][inside] * coordinate[inside])
               / np.sum(coordinate[inside] ** 2) for c, coordinate in ((0, r), (1, z))]
     assert slopes[0] == pytest.approx(slopes[1], rel=2e-3)   # isotropic
-    assert slopes[0] == pytest.approx(expected, rel=0.10)
+    assert slopes[0] == pytest.approx(expected, rel=0.06)
 
 
 def test_cell_at_rest_stays_at_rest():

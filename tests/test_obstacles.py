@@ -97,30 +97,41 @@ def test_tension_curvature_is_one_over_the_radius():
     assert np.sum(inward) * GRID.cell_area == pytest.approx(2 * math.pi * 1.5, rel=0.02)
 
 
+def _disk_under_tension(points, width, tension=0.1, nu=0.3):
+    """Interior strain of a free disk under cortical tension (plane strain)."""
+    grid = Grid.square(points, 34.0)
+    material = Material(1.0, nu)
+    cell = Cell(cytoplasm=material, nucleus=material, active_stress=0.0,
+                interface_width=width, friction=0.04)
+    numerics = Numerics(dt=0.01, equilibrium_tolerance=2e-4, cg_tolerance=1e-3)
+    model = Model(grid, cell, PlaneStrain(), [CorticalTension(tension)], numerics)
+    stepper = Stepper(model, numerics)
+    state = stepper.initial_state(shapes.disk(grid, RADIUS, width), shapes.disk(grid, 3.0, width))
+    state, history = integrate(stepper, state, 40.0, until_equilibrium=True, progress=False)
+    assert history.converged
+    xx, yy = grid.coordinates
+    r = shapes.radial_distance(grid)
+    u_r = (state.displacement[0] * xx + state.displacement[1] * yy) / np.maximum(r, 1e-12)
+    inside = (r > 2.0) & (r < RADIUS - 2 * width)
+    # uniform strain: the fit explains the interior displacement
+    slope = np.sum(u_r[inside] * r[inside]) / np.sum(r[inside] ** 2)
+    assert np.max(np.abs(u_r[inside] - slope * r[inside])) < 0.05 * abs(slope) * RADIUS
+    return slope
+
+
 def test_tension_compresses_a_free_disk_as_laplace_pressure():
     """A free disk under cortical tension λ_S in plane strain is in uniform
-    compression σ_rr = σ_θθ = −λ_S/R, so u_r = −(λ_S/R)(1+ν)(1−2ν) r/E.
-    The diffuse interface moves the effective radius by O(w): 8 %.
-    ξ = 0.04 as in MODEL.md set-up 5 (the tension is explicit: with ξ =
-    0.004 this dt is beyond its stability limit, see docs/model.md)."""
-    nu, tension = 0.3, 1.0
-    numerics = Numerics(dt=0.01, equilibrium_tolerance=1e-4, cg_tolerance=1e-3)
-    model = Model(GRID, _cell(nu, friction=0.04), PlaneStrain(), [CorticalTension(tension)],
-                  numerics)
-    stepper = Stepper(model, numerics)
-    state = stepper.initial_state(shapes.disk(GRID, RADIUS, WIDTH),
-                                  shapes.disk(GRID, 3.0, WIDTH))
-    state, history = integrate(stepper, state, 20.0, until_equilibrium=True, progress=False)
-    assert history.converged
-    xx, yy = GRID.coordinates
-    r = shapes.radial_distance(GRID)
-    u_r = (state.displacement[0] * xx + state.displacement[1] * yy) / np.maximum(r, 1e-12)
-    inside = (r > 2.0) & (r < RADIUS - 2 * WIDTH)
-    slope = np.sum(u_r[inside] * r[inside]) / np.sum(r[inside] ** 2)
-    expected = -(tension / RADIUS) * (1 + nu) * (1 - 2 * nu) / 1.0
-    assert slope == pytest.approx(expected, rel=0.08)
-    # uniform strain: the fit explains the interior displacement
-    assert np.max(np.abs(u_r[inside] - slope * r[inside])) < 0.05 * abs(slope) * RADIUS
+    compression σ_rr = σ_θθ = −λ_S/R, so u_r = −(λ_S/R)(1+ν)(1−2ν) r/E
+    (λ_S small: a strain of 0.6 %). The diffuse interface softens the
+    response, at first order in w; at two widths the linear extrapolation to
+    w = 0 comes within 4 % of the sharp-interface strain (the rest is of
+    higher order). ξ = 0.04 as in MODEL.md set-up 5."""
+    expected = -(0.1 / RADIUS) * (1 + 0.3) * (1 - 2 * 0.3)
+    coarse, fine = _disk_under_tension(64, 1.2), _disk_under_tension(96, 0.8)
+    errors = [(coarse - expected) / expected, (fine - expected) / expected]
+    assert -0.15 < errors[0] < errors[1] < 0     # less compression, less at smaller w
+    extrapolated = errors[1] - 0.8 * (errors[0] - errors[1]) / (1.2 - 0.8)
+    assert abs(extrapolated) < 0.04   # measured: −11.2 %, −8.5 %, extrapolated −3.1 %
 
 
 def test_cell_at_rest_stays_at_rest_between_plates_off_the_cell():

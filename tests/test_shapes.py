@@ -52,3 +52,20 @@ def test_invagination_depths_of_a_bent_rectangle():
     assert depths["top"] == pytest.approx(1.5, abs=0.02)
     for name in ("bottom", "left", "right"):
         assert abs(depths[name]) < 0.05, name
+
+
+def test_ellipse_has_its_axes_and_a_tanh_edge():
+    from spectralcell.grid import Grid
+    from spectralcell.shapes import ellipse, tanh_profile
+
+    grid = Grid((128, 256), (25.0, 50.0))
+    field = ellipse(grid, 15.0, 7.5, 0.5)
+    y0 = grid.shape[0] // 2
+    row = 0.5 * (field[y0 - 1] + field[y0])
+    # on the x axis the profile is exactly the tanh of the distance to the edge
+    np.testing.assert_allclose(row, tanh_profile(15.0 - np.abs(grid.x), 0.5), atol=2e-3)
+    column = 0.5 * (field[:, 127] + field[:, 128])
+    np.testing.assert_allclose(column, tanh_profile(7.5 - np.abs(grid.y), 0.5), atol=2e-3)
+    # the area is π a b plus the tanh edge's π³w²/6 (as for any closed convex curve)
+    expected = np.pi * 15.0 * 7.5 + np.pi ** 3 * 0.5 ** 2 / 6
+    assert field.sum() * grid.cell_area == pytest.approx(expected, rel=2e-3)
