@@ -10,7 +10,7 @@ import spectralcell as sc
 from spectralcell.streaming import Schedule
 
 SMALL = dict(grid=64, domain_size=24.0, cell_radius=6.0, interface_width=0.8,
-             plate_clearance=0.5)
+             plate_clearance=0.5, geometry="plane-strain")
 
 
 @pytest.fixture(scope="module")
@@ -84,12 +84,52 @@ def test_streamed_run_gives_the_in_memory_curve(tmp_path, reference):
 
 @pytest.mark.parametrize("given,match", [
     (dict(plate_clearance=-1.0), "plate_clearance"),
-    (dict(cell_radius=11.0), "cell_radius = 11.0 µm with plate_clearance"),
+    (dict(cell_radius=11.0), "cell_radius = 11.0 µm .* with plate_clearance = 0.5 µm does not "
+                             "fit"),
     (dict(nucleus_volume_fraction=0.95), "nucleus_volume_fraction"),
     (dict(poisson_ratio=0.5), "poisson_ratio"),
-    (dict(geometry="axisymmetric"), "geometry"),
+    (dict(geometry="plane-stress"), "geometry"),
+    (dict(geometry="axisymmetric", scheme="semi-implicit"), "scheme"),
+    (dict(shape="pancake", grid=65), "grid"),
     (dict(max_compression=0.7), "max_compression"),
 ])
 def test_bad_plate_input(given, match):
     with pytest.raises((ValueError, TypeError), match=match):
         sc.setups.plate_compression(**{**SMALL, **given})
+
+
+AXISYMMETRIC = dict(SMALL, geometry="axisymmetric")
+
+
+def test_sphere_between_plates():
+    """The sphere in axial symmetry: forces in nN that grow faster than
+    linearly with the compression (Hertz: δ^{3/2}), a Hertz fit with its
+    slope, outputs on the half-plane r > 0."""
+    ds = sc.setups.plate_compression(**AXISYMMETRIC).execute(progress=False)
+    assert ds.rho.dims == ("z", "r") and float(ds.r.min()) > 0
+    force, compression = ds.plate_force.values, ds.compression.values
+    assert np.all(np.diff(force) > 0) and np.all(ds.step_converged.values == 1)
+    assert "plate_force_per_length" not in ds and ds.plate_force.attrs["units"] == "nN"
+    secant = force / compression
+    assert np.all(np.diff(secant) > 0)   # stiffening, unlike a linear spring
+    assert 1.2 < float(ds.log_slope) < 1.6
+    assert float(ds.initial_height) == pytest.approx(12.0, abs=0.05)
+    assert ds.cell_volume.attrs["units"] == "µm³"
+    # the volume of a nearly incompressible cell (ν = 0.48) changes little
+    volume = ds.cell_volume.values
+    assert abs(volume[-1] / volume[0] - 1) < 0.02
+
+
+def test_pancake_is_flat_and_has_the_sphere_volume():
+    run = sc.setups.plate_compression(**dict(AXISYMMETRIC, shape="pancake", grid=128,
+                                             domain_size=36.0, max_compression=0.05,
+                                             nucleus_volume_fraction=0.04))
+    assert run.model.grid.shape == (64, 128)
+    height = float(run.initial_height)
+    assert height == pytest.approx(2 * 6.0 * 2 ** (-2 / 3), rel=0.01)
+    # the same volume as the sphere of R_C with the same diffuse edge
+    from spectralcell import shapes
+
+    grid, geometry = run.model.grid, run.model.geometry
+    sphere = geometry.integrate(shapes.disk(grid, 6.0, 0.8), grid)
+    assert geometry.integrate(run.state.rho, grid) == pytest.approx(sphere, rel=0.02)

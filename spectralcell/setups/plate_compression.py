@@ -1,28 +1,35 @@
 """Set-up 4 of MODEL.md: a cell compressed between two parallel plates.
 
 A round cell (R_C = 12.5 µm) with a concentric nucleus lies between two
-rigid plates normal to y, which start just off it and move together one
-grid spacing at a time, each time waiting for mechanical equilibrium
-(quasi-static), optionally retracting the same way afterwards. No active
-stress; ν_C = ν_N = 0.48; the plates push through the excluded-volume force
-with α = 6 kPa.
+rigid plates normal to the second grid axis (z in axial symmetry, y in
+plane strain), which start just off it and move together one grid spacing
+at a time, each time waiting for mechanical equilibrium (quasi-static),
+optionally retracting the same way afterwards. No active stress; ν_C = ν_N
+= 0.48; the plates push through the excluded-volume force with α = 6 kPa.
 
-Geometry: ``plane-strain`` (the cross-section of a long cylinder; the force
-per length F/L is kept and F = (F/L)·L with L = 4/3 R_C, the length of the
-cylinder with the sphere's volume). Axial symmetry (the sphere) comes with
-the axisymmetric geometry.
+Geometry: ``axisymmetric`` (a sphere; the plate force in nN) or
+``plane-strain`` (the cross-section of a long cylinder; the force per
+length F/L is kept and F = (F/L)·L with L = 4/3 R_C, the length of the
+cylinder with the sphere's volume). Shape: ``sphere`` (a disk of radius
+R_C on the grid) or ``pancake``, a flattened cell of the sphere's volume:
+an ellipse of semi-axes a = 2^(1/3) R_C (in the plane of the plates) and
+c = 2^(−2/3) R_C (between them) on a domain twice as wide as high (MODEL.md:
+512 × 256).
 
-Outputs: ``plate_force(compression)`` with compression = δ/(2R_C), at the
-equilibrium that ends each step; δ = 2R_C − H, H the height of the cell
-(its ρ = ½ extent along y through the centre). The plates act through a
-diffuse excluded-volume force, so the cell's surface is not exactly at the
-plates' faces h: it is touched before the faces reach it and sinks a
-little into them; the cell's own height is what a rigid plate would set.
-``plate_position(compression)`` keeps h. Also ``plate_force_per_length``;
-the fit of the
-plane-strain cylinder law δ = a (F/L) ln(B/sqrt(F/L)) over δ/(2R_C) ≥
-``fit_from`` with ``effective_modulus`` = 4(1 − ν²)/(πa), its error and R²;
-snapshots of the fields at the end of every step.
+Outputs: ``plate_force(compression)`` with compression = δ/(2R_C) at the
+equilibrium that ends each step, δ = H₀ − H, H the height of the cell (its
+ρ = ½ extent between the plates through the centre) and H₀ its initial
+height (2R_C for the sphere). The plates act through a diffuse
+excluded-volume force, so the cell's surface is not exactly at the plates'
+faces h: it is touched before the faces reach it and sinks a little into
+them; the cell's own height is what a rigid plate would set.
+``plate_face(compression)`` keeps h. The contact law is fitted for δ/(2R_C)
+>= ``fit_from``: in axial symmetry Hertz's F = (sqrt(2R) E'/3) δ^{3/2}
+(R = R_C; for the pancake the radius of curvature of its poles, a²/c),
+with ``effective_modulus`` = E'(1 − ν²), its error, R² and the log-log
+slope; in plane strain δ = a (F/L) ln(B/sqrt(F/L)) with
+``effective_modulus`` = 4(1 − ν²)/(πa). Snapshots of the fields at the end
+of every step.
 """
 
 from __future__ import annotations
@@ -33,7 +40,7 @@ import numpy as np
 import xarray as xr
 
 from .. import diagnostics, io, shapes
-from ..fits import fit_cylinder
+from ..fits import fit_cylinder, fit_hertz
 from ..forces import CorticalTension, Plates
 from ..geometry import make_geometry
 from ..grid import Grid
@@ -49,14 +56,14 @@ NAME = "plate-compression"
 OBSTACLE_DIFFUSION = 0.625
 
 PARAMETERS = {p.name: p for p in (
-    Parameter("geometry", "plane-strain", choices=("plane-strain",),
-              doc="plane-strain: cross-section of a cylinder (axisymmetric: not yet)"),
+    Parameter("geometry", "axisymmetric", choices=("axisymmetric", "plane-strain"),
+              doc="axisymmetric: a sphere; plane-strain: the cross-section of a cylinder"),
     Parameter("stiffness_ratio", 1.0, "1", 0.0, None, low_open=True, doc="E_N/E_C"),
     Parameter("nucleus_volume_fraction", 0.125, "1", 0.0, 1.0, low_open=True,
               high_open=True,
               doc="V_N/V_C of the sphere: R_N = R_C (V_N/V_C)^(1/3) in both geometries"),
-    Parameter("shape", "sphere", choices=("sphere",),
-              doc="round cell (the pancake comes with the axisymmetric geometry)"),
+    Parameter("shape", "sphere", choices=("sphere", "pancake"),
+              doc="sphere, or pancake: a flattened cell of the same volume (2:1 domain)"),
     Parameter("max_compression", 0.1, "1", 0.0, 0.5, low_open=True,
               doc="largest δ/(2R_C)"),
     Parameter("surface_tension", 0.0, "nN/µm", 0.0, None, doc="cortical tension λ_S"),
@@ -91,15 +98,22 @@ PARAMETERS = {p.name: p for p in (
                          error_tolerance=3e-5),
 )}
 
-DIAGNOSTIC_UNITS = {
-    "plate_position": ("µm", "distance h of each plate's face (φ_o = ½) from the centre"),
-    "cell_height": ("µm", "height H of the cell: its ρ = ½ extent along y through x = 0"),
-    "upper_plate_force_per_length": ("nN/µm", "force of the cell on the upper plate per "
-                                              "length, every step"),
-    "mean_displacement": ("µm", "cell-averaged displacement ⟨|u|⟩"),
-    "cell_volume": ("µm²", "cell area ∫ρ dΩ (per length)"),
-    "stage": ("1", "protocol stage: the quasi-static step (compress 0, 1, …, then retract)"),
-}
+def _diagnostic_units(axisymmetric: bool) -> dict:
+    force = (("upper_plate_force", ("nN", "force of the cell on the upper plate, every step"))
+             if axisymmetric else
+             ("upper_plate_force_per_length", ("nN/µm", "force of the cell on the upper plate "
+                                                        "per length, every step")))
+    return {
+        "plate_position": ("µm", "distance h of each plate's face (φ_o = ½) from the centre"),
+        "cell_height": ("µm", "height H of the cell: its ρ = ½ extent between the plates "
+                              "through the centre"),
+        force[0]: force[1],
+        "mean_displacement": ("µm", "cell-averaged displacement ⟨|u|⟩"),
+        "cell_volume": (("µm³", "cell volume ∫ρ dV") if axisymmetric
+                        else ("µm²", "cell area ∫ρ dΩ (per length)")),
+        "stage": ("1", "protocol stage: the quasi-static step (compress 0, 1, …, then "
+                       "retract)"),
+    }
 
 
 def plate_compression(**parameters) -> Run:
@@ -121,26 +135,38 @@ def plate_compression(**parameters) -> Run:
         the domain, or plates that overlap the cell at the start.
     """
     p = resolve_parameters(NAME, PARAMETERS, parameters)
-    grid = Grid.square(p["grid"], p["domain_size"])
-    width = p["interface_width"]
-    check_interface_width(width, grid, p["grid"], p["domain_size"])
+    length = p["domain_size"]
     radius = p["cell_radius"]
-    start = radius + p["plate_clearance"]
-    margin = 4 * width + 2.0
-    if start + margin > p["domain_size"] / 2:
+    pancake = p["shape"] == "pancake"
+    if pancake:
+        if p["grid"] % 2:
+            raise ValueError(f"grid = {p['grid']} must be even for shape = 'pancake' (the "
+                             "domain has grid/2 points between the plates)")
+        grid = Grid((p["grid"] // 2, p["grid"]), (length / 2, length))
+        semi_wide, semi_high = radius * 2 ** (1 / 3), radius * 2 ** (-2 / 3)
+    else:
+        grid = Grid.square(p["grid"], length)
+        semi_wide = semi_high = radius
+    width = p["interface_width"]
+    check_interface_width(width, grid, p["grid"], length)
+    start = semi_high + p["plate_clearance"]
+    margin = 4 * width + 1.0
+    if start + margin > grid.lengths[0] / 2 or semi_wide + 4 * width + 2.0 > length / 2:
         raise ValueError(
-            f"cell_radius = {radius} µm with plate_clearance = {p['plate_clearance']} µm does "
-            f"not fit the domain_size = {p['domain_size']} µm with a margin of {margin:g} µm "
-            f"for the plates (4 interface_width + 2 µm): need cell_radius + plate_clearance "
-            f"<= {p['domain_size'] / 2 - margin:g} µm")
+            f"cell_radius = {radius} µm (shape = {p['shape']!r}) with plate_clearance = "
+            f"{p['plate_clearance']} µm does not fit the domain_size = {length} µm: the "
+            f"plates need a margin of {margin:g} µm (4 interface_width + 1 µm) beyond "
+            f"cell half-height + plate_clearance = {start:g} µm, and the cell 4 "
+            f"interface_width + 2 µm beyond its half-width {semi_wide:.4g} µm")
     nucleus_radius = radius * p["nucleus_volume_fraction"] ** (1.0 / 3.0)
-    if radius - nucleus_radius < 2 * width:
+    if semi_high - nucleus_radius < 2 * width:
         raise ValueError(
             f"nucleus_volume_fraction = {p['nucleus_volume_fraction']}: the nucleus "
             f"(R_N = {nucleus_radius:.4g} µm) must lie inside the cell (cell_radius = "
-            f"{radius} µm) by 2 interface_width = {2 * width:g} µm")
-    step = p["plate_step"] or grid.spacing
-    lowest = radius * (1.0 - p["max_compression"])
+            f"{radius} µm, half-height {semi_high:.4g} µm) by 2 interface_width = "
+            f"{2 * width:g} µm")
+    step = p["plate_step"] or grid.dy
+    lowest = semi_high - radius * p["max_compression"]
     count = max(1, math.ceil((start - lowest) / step - 1e-9))
     gaps = [start - step * (i + 1) for i in range(count)]
     gaps[-1] = max(gaps[-1], lowest)
@@ -158,27 +184,33 @@ def plate_compression(**parameters) -> Run:
         forces.append(CorticalTension(p["surface_tension"], cell.saturation))
     model = Model(grid, cell, geometry, forces, numerics)
     stepper = Stepper(model, numerics)
-    rho = shapes.disk(grid, radius, width)
+    rho = (shapes.ellipse(grid, semi_wide, semi_high, width) if pancake
+           else shapes.disk(grid, radius, width))
     plates.check_clear(rho, f"plate_clearance = {p['plate_clearance']} µm")
     state = stepper.initial_state(rho, shapes.disk(grid, nucleus_radius, width))
     weight = geometry.volume_weight(grid)
+    units = _diagnostic_units(geometry.axisymmetric)
+    force_name = "upper_plate_force" if geometry.axisymmetric else "upper_plate_force_per_length"
 
-    def plate_force_per_length(s):
+    def plate_force(s):
         return plates.plate_force(_interface_fields(model, s.rho), weight)
 
     series = {
         "plate_position": lambda s: plates.half_gap,
-        "upper_plate_force_per_length": plate_force_per_length,
+        force_name: plate_force,
         "cell_height": lambda s: diagnostics.cell_height(s.rho, grid),
         "mean_displacement": lambda s: diagnostics.mean_displacement(s.rho, s.displacement,
                                                                      grid, geometry),
         "cell_volume": lambda s: diagnostics.cell_volume(s.rho, grid, geometry),
     }
     t_end = p["step_duration"] * len(stages)
-    return Run(NAME, p, model, stepper, state, t_end, True, _postprocess,
-               title=f"Plate compression ({p['geometry']}), E_N/E_C = "
-                     f"{p['stiffness_ratio']:g}, V_N/V_C = {p['nucleus_volume_fraction']:g}",
-               diagnostics=series, diagnostic_units=DIAGNOSTIC_UNITS, stages=stages)
+    run = Run(NAME, p, model, stepper, state, t_end, True, _postprocess,
+              title=f"Plate compression ({p['geometry']}, {p['shape']}), E_N/E_C = "
+                    f"{p['stiffness_ratio']:g}, V_N/V_C = {p['nucleus_volume_fraction']:g}",
+              diagnostics=series, diagnostic_units=units, stages=stages)
+    run.initial_height = diagnostics.cell_height(rho, grid)
+    run.contact_radius = semi_wide ** 2 / semi_high   # radius of curvature at the poles
+    return run
 
 
 class _RhoFields:
@@ -200,18 +232,25 @@ def _interface_fields(model, rho):
 def _postprocess(run: Run, state, history, elapsed) -> xr.Dataset:
     p = run.parameters
     radius = p["cell_radius"]
+    axisymmetric = run.model.geometry.axisymmetric
     length = 4.0 / 3.0 * radius
+    units = run.diagnostic_units
     ds = io.field_dataset(state, run.model)
     time = np.asarray(history.time, dtype=float)
     ds = ds.assign_coords(time=("time", time, {"units": "s", "long_name": "time"}))
     stage = np.asarray(history.diagnostics.get("stage", []), dtype=float)
     position = np.asarray(history.diagnostics.get("plate_position", []), dtype=float)
     height = np.asarray(history.diagnostics.get("cell_height", []), dtype=float)
-    force = np.asarray(history.diagnostics.get("upper_plate_force_per_length", []),
-                       dtype=float)
-    ds["upper_plate_force"] = ("time", force * length, {
-        "units": "nN", "long_name": "force of the cell on the upper plate, (F/L)·L with "
-                                    "L = 4/3 R_C, every step"})
+    if axisymmetric:
+        force = np.asarray(history.diagnostics.get("upper_plate_force", []), dtype=float)
+        per_length = None
+    else:
+        per_length = np.asarray(history.diagnostics.get("upper_plate_force_per_length", []),
+                                dtype=float)
+        force = per_length * length
+        ds["upper_plate_force"] = ("time", force, {
+            "units": "nN", "long_name": "force of the cell on the upper plate, (F/L)·L with "
+                                        "L = 4/3 R_C, every step"})
     stages = run.stage_list()
     converged = list(getattr(run, "stage_converged", []))
     ends, names = [], []
@@ -222,10 +261,14 @@ def _postprocess(run: Run, state, history, elapsed) -> xr.Dataset:
             names.append(current.name)
     ends = np.asarray(ends, dtype=int)
     loading = np.array([name.startswith("compress") for name in names], dtype=bool)
-    scalars = {"cylinder_length": (length, "µm", "L = 4/3 R_C, the length of the cylinder "
-                                                 "with the volume of the sphere")}
+    scalars = {"initial_height": (run.initial_height, "µm",
+                                  "height H₀ of the cell before the plates touch it")}
+    if not axisymmetric:
+        scalars["cylinder_length"] = (length, "µm", "L = 4/3 R_C, the length of the "
+                                                    "cylinder with the volume of the sphere")
     if ends.size:
-        compression = 1.0 - height[ends] / (2.0 * radius)   # δ/(2R_C), δ = 2R_C − H
+        # δ/(2R_C), δ = H₀ − H
+        compression = (run.initial_height - height[ends]) / (2.0 * radius)
         ok = np.array([converged[i] if i < len(converged) else False
                        for i in range(ends.size)], dtype=int)
         for label, mask in (("", loading), ("retraction_", ~loading)):
@@ -233,33 +276,49 @@ def _postprocess(run: Run, state, history, elapsed) -> xr.Dataset:
                 continue
             dim = f"{label}compression"
             ds = ds.assign_coords({dim: (dim, compression[mask], {
-                "units": "1", "long_name": "compression δ/(2R_C) = 1 − H/(2R_C) at the end of "
+                "units": "1", "long_name": "compression δ/(2R_C), δ = H₀ − H, at the end of "
                                            f"each {'retraction ' if label else ''}step"})})
             ds = ds.assign_coords({f"{label}plate_face": (dim, position[ends][mask], {
                 "units": "µm", "long_name": "distance h of each plate's face from the "
                                             "centre"})})
-            ds[f"{label}plate_force"] = (dim, force[ends][mask] * length, {
-                "units": "nN", "long_name": "plate force at equilibrium, (F/L)·L"})
-            ds[f"{label}plate_force_per_length"] = (dim, force[ends][mask], {
-                "units": "nN/µm", "long_name": "plate force per length at equilibrium"})
+            ds[f"{label}plate_force"] = (dim, force[ends][mask], {
+                "units": "nN", "long_name": "plate force at equilibrium"
+                                            + ("" if axisymmetric else ", (F/L)·L")})
+            if per_length is not None:
+                ds[f"{label}plate_force_per_length"] = (dim, per_length[ends][mask], {
+                    "units": "nN/µm", "long_name": "plate force per length at equilibrium"})
             ds[f"{label}step_converged"] = (dim, ok[mask], {
                 "units": "1", "long_name": "1 if the step ended at equilibrium"})
         delta = 2.0 * radius * compression[loading]
         keep = compression[loading] >= p["fit_from"]
         try:
-            fit = fit_cylinder(delta[keep], force[ends][loading][keep], p["poisson_ratio"])
+            if axisymmetric:
+                fit = fit_hertz(delta[keep], force[ends][loading][keep], run.contact_radius,
+                                p["poisson_ratio"])
+            else:
+                fit = fit_cylinder(delta[keep], per_length[ends][loading][keep],
+                                   p["poisson_ratio"])
         except (ValueError, RuntimeError) as error:
             ds.attrs["contact_fit"] = f"failed: {error}"
         else:
-            ds.attrs["contact_fit"] = ("plane-strain cylinder: δ = a (F/L) ln(B/sqrt(F/L)), "
-                                       "E_eff = 4(1 − ν²)/(π a)")
+            if axisymmetric:
+                ds.attrs["contact_fit"] = (f"Hertz: F = (sqrt(2R) E'/3) δ^(3/2), R = "
+                                           f"{run.contact_radius:.4g} µm, E_eff = E'(1 − ν²)")
+                scalars["log_slope"] = (fit["log_slope"], "1",
+                                        "slope of log F against log δ in the fit range")
+                scalars["log_slope_error"] = (fit["log_slope_error"], "1",
+                                              "standard error of the slope")
+            else:
+                ds.attrs["contact_fit"] = ("plane-strain cylinder: δ = a (F/L) "
+                                           "ln(B/sqrt(F/L)), E_eff = 4(1 − ν²)/(π a)")
+                scalars["contact_law_scale"] = (fit["scale"], "(nN/µm)^½",
+                                                "B of the cylinder law")
             scalars.update({
                 "effective_modulus": (fit["effective_modulus"], "kPa",
-                                      "E_eff of the cylinder law fit"),
+                                      "E_eff of the contact-law fit"),
                 "effective_modulus_error": (fit["effective_modulus_error"], "kPa",
                                             "standard error of E_eff"),
-                "contact_law_scale": (fit["scale"], "(nN/µm)^½", "B of the cylinder law"),
-                "fit_r_squared": (fit["r_squared"], "1", "R² of the fit of δ"),
+                "fit_r_squared": (fit["r_squared"], "1", "R² of the fit"),
                 "fit_points": (int(keep.sum()), "1", "compression steps in the fit"),
             })
-    return complete_dataset(ds, run, history, elapsed, scalars, DIAGNOSTIC_UNITS)
+    return complete_dataset(ds, run, history, elapsed, scalars, units)
