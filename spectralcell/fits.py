@@ -116,7 +116,8 @@ def cylinder_compression(force_per_length, prefactor, scale):
     and R go into B (Johnson, Contact Mechanics, 1985, §5.6 and §2.2).
     """
     p = np.asarray(force_per_length, dtype=float)
-    return prefactor * p * np.log(scale / np.sqrt(p))
+    with np.errstate(invalid="ignore", divide="ignore"):  # the fit may try B <= 0
+        return prefactor * p * np.log(scale / np.sqrt(p))
 
 
 def fit_cylinder(compression, force_per_length, poisson_ratio) -> dict:

@@ -26,7 +26,9 @@ def field_map(ds, var="stress_trace", ax=None, scale=None, scale_label=None, cma
     Parameters
     ----------
     ds : xarray.Dataset
-        A result with ``rho``, ``psi`` and ``var`` on ``(y, x)``.
+        A result with ``rho``, ``psi`` and ``var`` on ``(y, x)``, or on
+        ``(z, r)`` (axial symmetry: drawn mirrored about the axis, the whole
+        cross-section of the body).
     var : str
         Variable to show.
     scale : float, optional
@@ -41,8 +43,14 @@ def field_map(ds, var="stress_trace", ax=None, scale=None, scale_label=None, cma
     if ax is None:
         _, ax = plt.subplots(figsize=(5, 4.2))
     field = ds[var]
+    y_name, x_name = field.dims
     values = field.values / (scale or 1.0)
-    x, y = ds["x"].values, ds["y"].values
+    x, y = ds[x_name].values, ds[y_name].values
+    rho, psi = ds["rho"].values, ds["psi"].values
+    if x_name == "r":  # the half-plane r > 0, mirrored for the picture
+        x = np.concatenate([-x[::-1], x])
+        values, rho, psi = (np.concatenate([a[:, ::-1], a], axis=1)
+                            for a in (values, rho, psi))
     limit = np.nanmax(np.abs(values)) or 1.0
     if limits is not None:
         vmin, vmax = limits
@@ -51,12 +59,11 @@ def field_map(ds, var="stress_trace", ax=None, scale=None, scale_label=None, cma
     mesh = ax.pcolormesh(x, y, values, shading="auto", cmap=cmap, vmin=vmin, vmax=vmax)
     label = scale_label or f"{field.attrs.get('long_name', var)} [{field.attrs.get('units', '')}]"
     ax.figure.colorbar(mesh, ax=ax, label=label)
-    ax.contour(x, y, ds["rho"].values, levels=[0.5], colors="k", linewidths=1.2)
-    ax.contour(x, y, ds["psi"].values, levels=[0.5], colors="k", linewidths=1.0,
-               linestyles="--")
+    ax.contour(x, y, rho, levels=[0.5], colors="k", linewidths=1.2)
+    ax.contour(x, y, psi, levels=[0.5], colors="k", linewidths=1.0, linestyles="--")
     ax.set_aspect("equal")
-    ax.set_xlabel("x [µm]")
-    ax.set_ylabel("y [µm]")
+    ax.set_xlabel(f"{x_name} [µm]")
+    ax.set_ylabel(f"{y_name} [µm]")
     return ax
 
 

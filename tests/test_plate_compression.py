@@ -133,3 +133,19 @@ def test_pancake_is_flat_and_has_the_sphere_volume():
     grid, geometry = run.model.grid, run.model.geometry
     sphere = geometry.integrate(shapes.disk(grid, 6.0, 0.8), grid)
     assert geometry.integrate(run.state.rho, grid) == pytest.approx(sphere, rel=0.02)
+
+
+def test_figures_of_both_geometries(tmp_path):
+    """The default figure draws the (z, r) half-plane mirrored about the axis."""
+    from spectralcell.plot import save_figure
+
+    run = sc.setups.plate_compression(**AXISYMMETRIC, max_compression=0.02)
+    ds = run.execute(progress=False)
+    path = save_figure(ds, tmp_path / "sphere.png")
+    assert path.stat().st_size > 10_000
+    from spectralcell.plot import field_map
+
+    ax = field_map(ds)
+    assert ax.get_xlabel() == "r [µm]" and ax.get_ylabel() == "z [µm]"
+    low, high = ax.get_xlim()
+    assert low == pytest.approx(-high)   # mirrored: the whole cross-section
