@@ -149,3 +149,19 @@ def test_figures_of_both_geometries(tmp_path):
     assert ax.get_xlabel() == "r [µm]" and ax.get_ylabel() == "z [µm]"
     low, high = ax.get_xlim()
     assert low == pytest.approx(-high)   # mirrored: the whole cross-section
+
+
+def test_cortical_tension_relaxes_the_cell_first():
+    """MODEL.md set-up 5: with λ_S > 0 the cell relaxes under the tension
+    (it shrinks: the Laplace pressure compresses it) before the plates come;
+    the compression is then δ/(2r_C) with 2r_C the relaxed height."""
+    plain = sc.setups.plate_compression(**AXISYMMETRIC).execute(progress=False)
+    run = sc.setups.plate_compression(**AXISYMMETRIC, surface_tension=0.2, friction=0.04)
+    assert run.stage_list()[0].name == "relax" and not run.stage_list()[0].changes
+    tense = run.execute(progress=False)
+    relaxed = float(tense.initial_height)
+    assert relaxed < float(plain.initial_height) - 0.05
+    assert "relaxed under tension" in tense.compression.attrs["long_name"]
+    assert tense.sizes["compression"] == plain.sizes["compression"]
+    assert np.all(np.diff(tense.plate_force.values) > 0)
+    assert "retraction_compression" not in tense.dims

@@ -23,7 +23,9 @@ height (2R_C for the sphere). The plates act through a diffuse
 excluded-volume force, so the cell's surface is not exactly at the plates'
 faces h: it is touched before the faces reach it and sinks a little into
 them; the cell's own height is what a rigid plate would set.
-``plate_face(compression)`` keeps h. The contact law is fitted for δ/(2R_C)
+``plate_face(compression)`` keeps h. With cortical tension (``surface_tension``
+> 0, MODEL.md set-up 5) the cell first relaxes under it, H₀ is its relaxed
+height 2r_C and the compression is δ/(2r_C). The contact law is fitted for δ/(2R_C)
 >= ``fit_from``: in axial symmetry Hertz's F = (sqrt(2R) E'/3) δ^{3/2}
 (R = R_C; for the pancake the radius of curvature of its poles, a²/c),
 with ``effective_modulus`` = E'(1 − ν²), its error, R² and the log-log
@@ -45,7 +47,7 @@ from ..forces import CorticalTension, Plates
 from ..geometry import make_geometry
 from ..grid import Grid
 from ..model import Model
-from ..protocols import quasi_static_stages
+from ..protocols import Stage, quasi_static_stages
 from ..stepping import Stepper
 from .base import (Parameter, Run, cell_from, check_interface_width, complete_dataset,
                    numerics_from, numerics_parameters, resolve_parameters)
@@ -171,6 +173,9 @@ def plate_compression(**parameters) -> Run:
     gaps = [start - step * (i + 1) for i in range(count)]
     gaps[-1] = max(gaps[-1], lowest)
     stages = quasi_static_stages(gaps, p["step_duration"], "compress")
+    if p["surface_tension"] > 0:
+        # MODEL.md set-up 5: relax under the tension first (plates off the cell)
+        stages = (Stage("relax", p["step_duration"], True),) + stages
     if p["retract"]:
         stages += quasi_static_stages(gaps[-2::-1] + [start], p["step_duration"], "retract")
 
@@ -261,23 +266,34 @@ def _postprocess(run: Run, state, history, elapsed) -> xr.Dataset:
             names.append(current.name)
     ends = np.asarray(ends, dtype=int)
     loading = np.array([name.startswith("compress") for name in names], dtype=bool)
-    scalars = {"initial_height": (run.initial_height, "µm",
-                                  "height H₀ of the cell before the plates touch it")}
+    unloading = np.array([name.startswith("retract") for name in names], dtype=bool)
+    relaxed = [i for i, name in enumerate(names) if name == "relax"]
+    tension = p["surface_tension"] > 0
+    # H₀: the initial height, or with cortical tension the height relaxed under it
+    start_height = height[ends[relaxed[0]]] if relaxed else run.initial_height
+    diameter = start_height if tension else 2.0 * radius
+    contact_radius = run.contact_radius * (start_height / run.initial_height)
+    scalars = {"initial_height": (start_height, "µm",
+                                  "height H₀ of the cell before the plates touch it (with "
+                                  "cortical tension: relaxed under it)")}
     if not axisymmetric:
         scalars["cylinder_length"] = (length, "µm", "L = 4/3 R_C, the length of the "
                                                     "cylinder with the volume of the sphere")
     if ends.size:
-        # δ/(2R_C), δ = H₀ − H
-        compression = (run.initial_height - height[ends]) / (2.0 * radius)
+        # δ/(2R_C), δ = H₀ − H (with tension δ/(2r_C), 2r_C = H₀ the relaxed diameter)
+        compression = (start_height - height[ends]) / diameter
         ok = np.array([converged[i] if i < len(converged) else False
                        for i in range(ends.size)], dtype=int)
-        for label, mask in (("", loading), ("retraction_", ~loading)):
+        for label, mask in (("", loading), ("retraction_", unloading)):
             if not mask.any():
                 continue
             dim = f"{label}compression"
             ds = ds.assign_coords({dim: (dim, compression[mask], {
-                "units": "1", "long_name": "compression δ/(2R_C), δ = H₀ − H, at the end of "
-                                           f"each {'retraction ' if label else ''}step"})})
+                "units": "1", "long_name": ("compression δ/(2r_C), δ = H₀ − H, 2r_C = H₀ the "
+                                            "diameter relaxed under tension" if tension else
+                                            "compression δ/(2R_C), δ = H₀ − H") +
+                                           f", at the end of each "
+                                           f"{'retraction ' if label else ''}step"})})
             ds = ds.assign_coords({f"{label}plate_face": (dim, position[ends][mask], {
                 "units": "µm", "long_name": "distance h of each plate's face from the "
                                             "centre"})})
@@ -289,11 +305,11 @@ def _postprocess(run: Run, state, history, elapsed) -> xr.Dataset:
                     "units": "nN/µm", "long_name": "plate force per length at equilibrium"})
             ds[f"{label}step_converged"] = (dim, ok[mask], {
                 "units": "1", "long_name": "1 if the step ended at equilibrium"})
-        delta = 2.0 * radius * compression[loading]
+        delta = diameter * compression[loading]
         keep = compression[loading] >= p["fit_from"]
         try:
             if axisymmetric:
-                fit = fit_hertz(delta[keep], force[ends][loading][keep], run.contact_radius,
+                fit = fit_hertz(delta[keep], force[ends][loading][keep], contact_radius,
                                 p["poisson_ratio"])
             else:
                 fit = fit_cylinder(delta[keep], per_length[ends][loading][keep],
@@ -303,7 +319,7 @@ def _postprocess(run: Run, state, history, elapsed) -> xr.Dataset:
         else:
             if axisymmetric:
                 ds.attrs["contact_fit"] = (f"Hertz: F = (sqrt(2R) E'/3) δ^(3/2), R = "
-                                           f"{run.contact_radius:.4g} µm, E_eff = E'(1 − ν²)")
+                                           f"{contact_radius:.4g} µm, E_eff = E'(1 − ν²)")
                 scalars["log_slope"] = (fit["log_slope"], "1",
                                         "slope of log F against log δ in the fit range")
                 scalars["log_slope_error"] = (fit["log_slope_error"], "1",
