@@ -130,6 +130,18 @@ def _dot(a, b) -> float:
     return float(kernels.dot(a, b))
 
 
+def _start(residual, guess, apply, target):
+    """Start of an inner solve: ``(increment, r, iterations, done)`` from the
+    extrapolated increment of the previous step (``guess``, one operator
+    application) or from zero; ``done`` when the guess already meets
+    ``target``."""
+    if guess is None:
+        return np.zeros_like(residual), residual.copy(), 0, False
+    increment = guess.copy()
+    r = residual - apply(increment)
+    return increment, r, 1, math.sqrt(_dot(r, r)) <= target
+
+
 class MechanicsScheme:
     """Solves (ξ/Δt + A') δ = r₀ for the displacement increment δ."""
 
@@ -213,17 +225,14 @@ class PreconditionedCG(MechanicsScheme):
         target = max(numerics.cg_tolerance * norm0, floor)
         iterations = 0
         ap = fft.empty_real((2,))
-        if guess is not None:
-            # start from the extrapolated increment of the previous step
-            increment = guess.copy()
-            operator(guess, fft.forward(guess), ap)
-            r = residual - ap
-            iterations = 1
-            if math.sqrt(_dot(r, r)) <= target:
-                return increment, iterations, None
-        else:
-            increment = np.zeros_like(residual)
-            r = residual.copy()
+
+        def apply(x):
+            operator(x, fft.forward(x), ap)
+            return ap
+
+        increment, r, iterations, done = _start(residual, guess, apply, target)
+        if done:
+            return increment, iterations, None
         z, z_hat, rz = precondition(r)
         p, p_hat = z, z_hat
         while iterations < numerics.cg_max_iterations:
@@ -271,16 +280,9 @@ class PreconditionedCG(MechanicsScheme):
         if norm0 == 0.0 or norm0 <= floor:
             return np.zeros_like(residual), 0, None
         target = max(numerics.cg_tolerance * norm0, floor)
-        iterations = 0
-        if guess is not None:
-            increment = guess.copy()
-            r = residual - operator(increment)
-            iterations = 1
-            if math.sqrt(_dot(r, r)) <= target:
-                return increment, iterations, None
-        else:
-            increment = np.zeros_like(residual)
-            r = residual.copy()
+        increment, r, iterations, done = _start(residual, guess, operator, target)
+        if done:
+            return increment, iterations, None
         shadow = r.copy()
         rho_old = alpha = omega = 1.0
         v = np.zeros_like(r)
