@@ -287,7 +287,19 @@ class PreconditionedCG(MechanicsScheme):
         rho_old = alpha = omega = 1.0
         v = np.zeros_like(r)
         p = np.zeros_like(r)
+        best, since_best = norm0, 0
         while iterations < numerics.cg_max_iterations:
+            # BiCGSTAB can stagnate where the outside of the cell is nearly
+            # free: stop when 100 iterations brought no 1 % gain (the time
+            # step goes on with the increment, as after an inexact solve)
+            norm = math.sqrt(_dot(r, r))
+            if norm < 0.99 * best:
+                best, since_best = norm, 0
+            elif since_best >= 100:
+                logger.warning("BiCGSTAB stagnated at a relative residual of %.3g after %d "
+                               "iterations", norm / norm0, iterations)
+                break
+            since_best += 2
             rho = _dot(shadow, r)
             if rho == 0.0:
                 break
