@@ -257,8 +257,9 @@ class Plates(Obstacle):
                 self.half_gap, self.field = position, self._field(position)
 
     def plate_force(self, fields, volume_weight):
-        """Force of the cell on the upper plate along +y (µm ... units of
-        :meth:`Obstacle.reaction`): positive when the cell pushes it away."""
+        """Force of the cell on the upper plate along +y (nN/µm in plane
+        strain, nN in axial symmetry, as :meth:`Obstacle.reaction`): positive
+        when the cell pushes it away."""
         return float(self.reaction(fields, volume_weight, self.grid.coordinates[1] > 0)[1])
 
     def to_attrs(self):
@@ -312,13 +313,9 @@ class CorticalTension(ForceTerm):
         if self.tension == 0.0:
             return None
         curvature_gradient, norm = self.curvature(fields)
-        rho = fields.rho
-        dh = 6.0 * rho * (1.0 - rho)
-        # κ ∇h(ρ) = h'(ρ) (κ|∇ρ|) ∇ρ/|∇ρ|, saturated by f(h(ρ))
-        scale = self.tension * dh * curvature_gradient / norm
-        gradient_h = dh * fields.grad_rho
-        saturation = np.sqrt(1.0 + self.saturation * (gradient_h[0] ** 2 + gradient_h[1] ** 2))
-        return scale / saturation * fields.grad_rho
+        # λ_S κ ∇h(ρ)/f with κ = (κ|∇ρ|)/|∇ρ|
+        return (self.tension * curvature_gradient / norm) * interface_direction(
+            fields, self.saturation)
 
     #: safety factor of :meth:`step_limit`
     step_safety = 0.5

@@ -279,13 +279,12 @@ class Model:
         if self.axisymmetric:
             if displacement is None:
                 displacement = fft.inverse(displacement_hat)
-            strain = strain.copy()  # the scratch of inverse_each is reused below
             stress, hoop = fft.empty_real((3,)), np.empty((2,) + self.grid.shape)
             kernels.axisymmetric_stress(strain, displacement[0], self._inverse_r, mu, lam,
                                         active_stress, stress, hoop)
             stress_hat = fft.forward(stress)
             divergence = fft.inverse_each(2, lambda component, out: kernels.divergence_hat(
-                stress_hat, component, kxd, kyd, scale, out)).copy()
+                stress_hat, component, kxd, kyd, scale, out))
             divergence += hoop
             return divergence, strain
         stress_hat = fft.forward_each(3, lambda component, out: kernels.stress_component(
