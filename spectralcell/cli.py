@@ -138,7 +138,8 @@ def _execute(call, out, png, args) -> int:
                  "steps", "wall_time"):
         if name in dataset:
             var = dataset[name]
-            print(f"  {name} = {float(var):.6g} {var.attrs.get('units', '')}".rstrip())
+            unit = var.attrs.get("units", "")
+            print(f"  {name} = {float(var):.6g} {'' if unit == '1' else unit}".rstrip())
     return 0
 
 
@@ -231,6 +232,11 @@ def main(argv=None) -> int:
                         format="%(levelname)s %(name)s: %(message)s")
     try:
         return args.handler(args)
+    except BrokenPipeError:  # `spectralcell list | head`: the reader has gone, not an error
+        import os
+
+        os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())
+        return 0
     except UsageError as error:
         print(f"spectralcell: error: {error}", file=sys.stderr)
         return 2

@@ -151,3 +151,4 @@ def test_console_script_help():
     result = subprocess.run([sys.executable, "-m", "spectralcell.cli", "run", "--help"],
                             capture_output=True, text=True, check=True)
     assert "--set" in result.stdout and "--grid" in result.stdout
+
