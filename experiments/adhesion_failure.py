@@ -32,6 +32,7 @@ import numpy as np
 import xarray as xr
 
 import spectralcell as sc
+from _reuse import stored_result
 from spectralcell import fits
 from spectralcell.plot import _pyplot, field_map
 from spectralcell.setups.adhesion_failure import spot_centers
@@ -46,12 +47,10 @@ def run_case(friction, ratio, args):
     name = f"xi{friction:g}-E{ratio:g}"
     path = args.out / f"adhesion-failure_{name}.nc"
     parameters = {"friction": friction, "stiffness_ratio": ratio, "grid": args.grid}
-    if args.reuse and path.exists():
-        with xr.open_dataset(path) as stored:
-            if json.loads(stored.attrs["parameters"])["setup"] == \
-                    sc.setups.adhesion_failure(**parameters).parameters:
-                logger.info("%s: reusing %s", name, path)
-                return stored.load()
+    if args.reuse:
+        stored = stored_result(path, sc.setups.adhesion_failure, parameters, name)
+        if stored is not None:
+            return stored
     start = time.perf_counter()
     ds = sc.setups.adhesion_failure(**parameters).execute(progress=args.progress, out=path,
                                                           overwrite=True)

@@ -28,9 +28,9 @@ import time
 from pathlib import Path
 
 import numpy as np
-import xarray as xr
 
 import spectralcell as sc
+from _reuse import stored_result
 from spectralcell.plot import _pyplot, field_map
 
 logger = logging.getLogger("adhesion_pattern")
@@ -48,12 +48,10 @@ def case_name(ratio, shift):
 def run_case(ratio, shift, args):
     path = args.out / f"adhesion-pattern_{case_name(ratio, shift)}.nc"
     parameters = {"stiffness_ratio": ratio, "nucleus_shift": shift, "grid": args.grid}
-    if args.reuse and path.exists():
-        with xr.open_dataset(path) as stored:
-            if json.loads(stored.attrs["parameters"])["setup"] == \
-                    sc.setups.adhesion_pattern(**parameters).parameters:
-                logger.info("%s: reusing %s", path.stem, path)
-                return stored.load()
+    if args.reuse:
+        stored = stored_result(path, sc.setups.adhesion_pattern, parameters, path.stem)
+        if stored is not None:
+            return stored
     start = time.perf_counter()
     ds = sc.setups.adhesion_pattern(**parameters).execute(progress=args.progress)
     sc.write_netcdf(ds, path, overwrite=True)

@@ -31,9 +31,9 @@ import time
 from pathlib import Path
 
 import numpy as np
-import xarray as xr
 
 import spectralcell as sc
+from _reuse import stored_result
 from spectralcell import fits
 from spectralcell.plot import _pyplot, field_map
 
@@ -49,12 +49,10 @@ def run_case(geometry, ratio, fraction, args):
     path = args.out / f"plate-compression_{name}.nc"
     parameters = {"geometry": geometry, "stiffness_ratio": ratio,
                   "nucleus_volume_fraction": fraction, "grid": args.grid, **args.set}
-    if args.reuse and path.exists():
-        with xr.open_dataset(path) as stored:
-            if json.loads(stored.attrs["parameters"])["setup"] == \
-                    sc.setups.plate_compression(**parameters).parameters:
-                logger.info("%s: reusing %s", name, path)
-                return stored.load()
+    if args.reuse:
+        stored = stored_result(path, sc.setups.plate_compression, parameters, name)
+        if stored is not None:
+            return stored
     start = time.perf_counter()
     ds = sc.setups.plate_compression(**parameters).execute(progress=args.progress, out=path,
                                                            overwrite=True)
