@@ -64,7 +64,7 @@ class Grid:
 
     @classmethod
     def square(cls, points: int, length: float) -> "Grid":
-        """A square grid of ``points``² points over ``length``² µm²."""
+        """A square grid, ``points`` × ``points`` points over ``length`` × ``length`` µm²."""
         return cls((points, points), (length, length))
 
     def __repr__(self):

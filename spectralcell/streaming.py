@@ -457,7 +457,7 @@ class StreamingOutput:
                 self.last_snapshot_time = float(nc.variables["snapshot_time"][-1])
         self._last_flush = self._last_checkpoint = self._last_snapshot = _time.monotonic()
         self._previous_time = None
-        #: (step, time) of the state last saved in the checkpoint (None: none yet)
+        #: (step, time) of the state last saved in the checkpoint, or None before the first
         self.checkpointed = None
         self._position = (0, 0.0)
 

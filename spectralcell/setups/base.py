@@ -170,8 +170,12 @@ class Run:
     parameters : dict
         The set-up's parameters (validated); rebuild with
         ``spectralcell.setups.get(setup)(**parameters)``.
-    model, stepper, state
-        The model, its stepper and the initial state.
+    model : Model
+        The model.
+    stepper : Stepper
+        Its stepper.
+    state : State
+        The initial state.
     t_end : float
         Largest simulation time, s.
     until_equilibrium : bool
