@@ -7,10 +7,14 @@
                            [--snapshot-every-steps N | --snapshot-every-time SECONDS]
     spectralcell resume PATH [--t-end SECONDS] [--png PATH | --no-png] [--no-progress]
                              [the schedule options of run]
+    spectralcell plot PATH [--var NAME] [--time SECONDS] [--out PNG] [--overwrite]
+    spectralcell info PATH
 
 ``run`` streams its time series and snapshots to PATH while it goes and
 writes a checkpoint PATH.checkpoint on a schedule; ``resume`` continues a
 run that was stopped or killed (or extends a finished one with --t-end).
+``plot`` draws a result file's standard figure or one of its variables,
+``info`` describes it; both read files that a run is still streaming to.
 
 Errors in the input (unknown set-ups or parameters, bad values) are printed
 without a traceback and exit with status 2.
@@ -19,8 +23,12 @@ without a traceback and exit with status 2.
 from __future__ import annotations
 
 import argparse
+import contextlib
+import json
 import logging
+import os
 import sys
+import time as _time
 from pathlib import Path
 
 from . import __version__, setups
@@ -43,8 +51,30 @@ def _parse_settings(setup: str, items: list[str]) -> dict:
         try:
             values[name] = declared[name].parse(text)
         except (ValueError, TypeError) as error:
-            raise UsageError(str(error)) from None
+            message = str(error)
+            allowed = _allowed(declared[name])
+            if "allowed" not in message and "one of" not in message:
+                message += f" (allowed: {allowed})"
+            raise UsageError(message) from None
     return values
+
+
+def _allowed(parameter) -> str:
+    """What a parameter accepts, in words: its choices, or its range and unit."""
+    if parameter.choices is not None:
+        return f"one of {', '.join(map(str, parameter.choices))}"
+    name, low, high = parameter.name, parameter.low, parameter.high
+    if low is not None and high is not None:
+        text = (f"{low:g} {'<' if parameter.low_open else '<='} {name} "
+                f"{'<' if parameter.high_open else '<='} {high:g}")
+    elif low is not None:
+        text = f"{name} {'>' if parameter.low_open else '>='} {low:g}"
+    elif high is not None:
+        text = f"{name} {'<' if parameter.high_open else '<='} {high:g}"
+    else:
+        text = "any number"
+    unit = "" if parameter.unit in ("", "1") else f" {parameter.unit}"
+    return text + unit + (", an integer" if parameter.integer else "")
 
 
 def _command_list(args) -> int:
@@ -169,6 +199,184 @@ def _command_resume(args) -> int:
     return _execute(resume, out, png, args)
 
 
+@contextlib.contextmanager
+def _open_result(path):
+    """The result file ``path`` opened lazily with xarray (closed on leaving).
+
+    A run streaming to the file opens it for each append; HDF5's file lock
+    would refuse that while the file is open here (and stop the run), so the
+    file is read without taking the lock, and a read that meets a write half
+    done is tried again."""
+    path = Path(path)
+    if not path.is_file():
+        raise UsageError(f"{path}: no such file")
+    os.environ.setdefault("HDF5_USE_FILE_LOCKING", "FALSE")   # read before HDF5 loads
+    import xarray as xr
+
+    for attempt in range(3):
+        try:
+            dataset = xr.open_dataset(path)
+            break
+        except OSError as error:
+            if attempt == 2:
+                raise UsageError(f"cannot read {path}: {error}") from None
+            _time.sleep(0.3)
+        except ValueError as error:   # not a netCDF file at all
+            raise UsageError(f"cannot read {path} as a netCDF result file: {error}") from None
+    try:
+        yield dataset
+    finally:
+        dataset.close()
+
+
+def _command_plot(args) -> int:
+    from . import plot
+
+    source = Path(args.path)
+    if args.out:
+        out = Path(args.out)
+    elif args.var:
+        when = "" if args.time is None else f"_t{args.time:g}"
+        out = source.with_name(f"{source.stem}_{args.var}{when}.png")
+    else:
+        out = source.with_suffix(".png")
+    if out.resolve() == source.resolve():
+        raise UsageError(f"--out {out} is the result file itself")
+    if out.exists() and not args.overwrite:
+        raise UsageError(f"{out} exists; pass --overwrite to replace it (or --out PNG)")
+    if args.time is not None and not args.var:
+        raise UsageError("--time needs --var NAME: the field to show at that time (e.g. "
+                         "--var rho)")
+    with _open_result(source) as ds:
+        if args.var and args.var not in ds.variables and \
+                args.var not in plot.field_names(ds):
+            raise UsageError(f"no variable {args.var!r} in {source}; variables to plot: "
+                             f"{', '.join(plot.plottable_variables(ds)) or 'none'}")
+        try:
+            plot.save_figure(ds, out, var=args.var, time=args.time)
+        except ValueError as error:
+            raise UsageError(str(error)) from None
+    print(f"wrote {out}")
+    return 0
+
+
+def _command_info(args) -> int:
+    with _open_result(args.path) as ds:
+        text = describe(ds, args.path)
+    print(text)
+    return 0
+
+
+def _unit_text(unit) -> str:
+    return "" if unit in (None, "", "1") else f" {unit}"
+
+
+def _value_text(value) -> str:
+    if isinstance(value, float):
+        return f"{value:.6g}"
+    return str(value)
+
+
+def describe(ds, path="") -> str:
+    """A readable description of a result (or sweep) dataset: set-up, title,
+    status, geometry and grid, time range, snapshots, the set-up's parameters
+    with units, the scalar results and the variables."""
+    import numpy as np
+
+    from . import plot
+
+    lines = [str(path)] if path else []
+    setup = ds.attrs.get("setup", "")
+    sweep = plot.sweep_info(ds)
+    setup = setup or sweep.get("setup", "")
+    declared = setups.REGISTRY[setup][1] if setup in setups.REGISTRY else {}
+    status = ds.attrs.get("status", "not recorded")
+    if "point_status" in ds and "status" not in ds.attrs:   # a sweep: its points
+        states = [str(v) for v in np.asarray(ds["point_status"].values).ravel()]
+        status = f"{states.count('done')} of {len(states)} points done" + "".join(
+            f", {states.count(s)} {s}" for s in sorted(set(states) - {"done"}))
+    if status == "running" and path:
+        from .streaming import checkpoint_path
+
+        status += (" (a run is streaming to this file, or was stopped: "
+                   f"`spectralcell resume {path}` continues it)"
+                   if checkpoint_path(Path(path)).exists() else
+                   " (a run is streaming to this file, or was stopped)")
+
+    def field(name, value):
+        lines.append(f"  {name + ':':<12}{value}")
+
+    field("title", ds.attrs.get("title", ""))
+    field("set-up", (setup or "unknown") + (" (sweep)" if sweep else ""))
+    field("status", status)
+    grid_dims = [d for d in ("y", "x", "z", "r") if d in ds.dims]
+    extent = ", ".join(f"{d} {ds.sizes[d]} points {float(ds[d].min()):g} … "
+                       f"{float(ds[d].max()):g}{_unit_text(ds[d].attrs.get('units'))}"
+                       for d in grid_dims if d in ds.coords)
+    field("geometry", ds.attrs.get("geometry", "not recorded") + (f"; {extent}" if extent
+                                                                   else ""))
+    if "time" in ds.coords and ds.sizes.get("time", 0):
+        times = np.asarray(ds["time"].values, dtype=float)
+        field("time", f"{np.nanmin(times):g} … {np.nanmax(times):g} s, "
+                      f"{times.size} records")
+    else:
+        field("time", "no records yet" if "time" in ds.dims else "no time series")
+    count = ds.sizes.get("snapshot", 0)
+    if count and "snapshot_time" in ds.variables:
+        times = np.asarray(ds["snapshot_time"].values, dtype=float)
+        kept = [n[:-len("_snapshot")] for n in ds.data_vars if n.endswith("_snapshot")]
+        field("snapshots", f"{count}, t = {np.nanmin(times):g} … {np.nanmax(times):g} s "
+                           f"(fields {', '.join(kept)})")
+    else:
+        field("snapshots", "none")
+    field("written by", f"spectralcell {ds.attrs.get('spectralcell_version', '?')}, FFT "
+                        f"{ds.attrs.get('fft_backend', '?')}")
+    if sweep:
+        lines.append("swept parameters:")
+        for name in plot.swept_dims(ds):
+            unit = _unit_text(ds[name].attrs.get("units") or
+                              (declared[name].unit if name in declared else None))
+            values = ", ".join(_value_text(v.item()) for v in ds[name].values)
+            lines.append(f"  {name} = {values}{unit}")
+    try:
+        recorded = json.loads(ds.attrs["parameters"]).get("setup", {})
+    except (KeyError, TypeError, ValueError):
+        recorded = {}
+    if recorded:
+        lines.append("parameters of the set-up:")
+        for name, value in recorded.items():
+            unit = _unit_text(declared[name].unit) if name in declared else ""
+            lines.append(f"  {name} = {_value_text(value)}{unit}")
+    scalars = [name for name, var in ds.data_vars.items() if var.ndim == 0]
+    if scalars:
+        lines.append("results:")
+        width = max(map(len, scalars))
+        for name in scalars:
+            var = ds[name]
+            try:
+                value = f"{float(var.values):.6g}"
+            except (TypeError, ValueError):
+                value = str(var.values)
+            value += _unit_text(var.attrs.get("units"))
+            lines.append(f"  {name:<{width}} = {value:<16} {var.attrs.get('long_name', '')}"
+                         .rstrip())
+    others = [name for name, var in ds.data_vars.items() if var.ndim > 0]
+    if others:
+        lines.append("variables (name, dims, units, long name):")
+        width = max(map(len, others))
+        dims_width = max(len(", ".join(ds[n].dims)) for n in others) + 2
+        for name in others:
+            var = ds[name]
+            dims = f"({', '.join(var.dims)})"
+            lines.append(f"  {name:<{width}}  {dims:<{dims_width}}  "
+                         f"{var.attrs.get('units', ''):<9} {var.attrs.get('long_name', '')}"
+                         .rstrip())
+    for name in ("contact_fit", "kelvin_voigt_fit"):
+        if name in ds.attrs:
+            lines.append(f"{name}: {ds.attrs[name]}")
+    return "\n".join(lines)
+
+
 def _schedule_options(parser, default_note=""):
     parser.add_argument("--checkpoint-every", type=float, metavar="SECONDS",
                         help="write OUT.checkpoint every SECONDS of wall time"
@@ -222,6 +430,34 @@ def build_parser() -> argparse.ArgumentParser:
     resume.add_argument("--no-progress", action="store_true", help="no progress bar")
     _schedule_options(resume, " from now on (default: the run's)")
     resume.set_defaults(handler=_command_resume)
+    plot = commands.add_parser(
+        "plot", help="draw a result file's figure, or one of its variables",
+        description="Draw the standard figure of a result file (the one `run` draws; for a "
+                    "sweep, the summary of its headline result), or with --var one "
+                    "variable: a field as a map with the ρ = ½ and ψ = ½ contours (the "
+                    "final state, or with --time the snapshot nearest that time), a time "
+                    "series against time, a profile or curve against its coordinate, and "
+                    "in a sweep a scalar result against the first swept parameter. Reads "
+                    "files that a run is still streaming to.")
+    plot.add_argument("path", help="a netCDF result file (of `run`, `resume` or a sweep)")
+    plot.add_argument("--var", metavar="NAME",
+                      help="the variable to draw (`spectralcell info PATH` lists them)")
+    plot.add_argument("--time", type=float, metavar="SECONDS",
+                      help="with a field --var: the snapshot nearest this time, s")
+    plot.add_argument("--out", metavar="PNG",
+                      help="figure path (default: PATH with .png; with --var "
+                           "PATH_NAME.png, with --time PATH_NAME_tSECONDS.png)")
+    plot.add_argument("--overwrite", action="store_true", help="replace an existing figure")
+    plot.set_defaults(handler=_command_plot)
+    info = commands.add_parser(
+        "info", help="describe a result file",
+        description="Describe a result file: set-up, title, status (running or "
+                    "completed), geometry and grid, time range, snapshots, the set-up's "
+                    "parameters with units, the scalar results and every variable with its "
+                    "dims, units and long name. Reads files that a run is still streaming "
+                    "to.")
+    info.add_argument("path", help="a netCDF result file")
+    info.set_defaults(handler=_command_info)
     return parser
 
 
