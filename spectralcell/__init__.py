@@ -17,8 +17,10 @@ from .model import Model  # noqa: E402
 from .params import Cell, Material, Numerics  # noqa: E402
 from .setups import Run  # noqa: E402
 from .stepping import NonFiniteError, State, Stepper, integrate  # noqa: E402
+from . import sweeps  # noqa: E402
+from .sweeps import sweep  # noqa: E402
 
 __all__ = ["__version__", "analytic", "diagnostics", "setups", "AdheredDisk", "FFTEngine",
            "ElasticFoundation", "ForceTerm", "Suppression", "PlaneStrain", "PlaneStress",
            "Grid", "write_netcdf", "Model", "Cell", "Material", "Numerics", "Run",
-           "NonFiniteError", "State", "Stepper", "integrate"]
+           "NonFiniteError", "State", "Stepper", "integrate", "sweeps", "sweep"]

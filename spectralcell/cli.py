@@ -9,6 +9,8 @@
                              [the schedule options of run]
     spectralcell plot PATH [--var NAME] [--time SECONDS] [--out PNG] [--overwrite]
     spectralcell info PATH
+    spectralcell sweep SETUP --param NAME=V1,V2,... [--param ...] [--set NAME=VALUE ...]
+                             [--grid N] [--workers N | --scheduler ADDRESS] [--out DIR]
 
 ``run`` streams its time series and snapshots to PATH while it goes and
 writes a checkpoint PATH.checkpoint on a schedule; ``resume`` continues a
@@ -197,6 +199,107 @@ def _command_resume(args) -> int:
             raise UsageError(str(error)) from None
 
     return _execute(resume, out, png, args)
+
+
+def _parse_sweep(setup: str, items: list[str]) -> dict:
+    """``--param NAME=V1,V2,...`` options: {name: [values]}."""
+    declared = setups.parameters(setup)
+    swept = {}
+    for item in items:
+        if "=" not in item:
+            raise UsageError(f"--param {item!r}: expected NAME=V1,V2,...")
+        name, text = (s.strip() for s in item.split("=", 1))
+        if name not in declared:
+            raise UsageError(f"unknown parameter {name!r} for set-up {setup!r}; valid: "
+                             f"{', '.join(sorted(declared))}")
+        if name in swept:
+            raise UsageError(f"--param {name} given twice; list all its values in one")
+        texts = [t.strip() for t in text.split(",") if t.strip()]
+        if not texts:
+            raise UsageError(f"--param {name}: no values given (NAME=V1,V2,...)")
+        try:
+            swept[name] = [declared[name].parse(t) for t in texts]
+        except (ValueError, TypeError) as error:
+            raise UsageError(str(error)) from None
+    return swept
+
+
+def _command_sweep(args) -> int:
+    from . import sweeps as sweeping
+
+    if args.setup not in setups.REGISTRY:
+        raise UsageError(f"unknown set-up {args.setup!r}; valid: {', '.join(setups.names())}")
+    swept = _parse_sweep(args.setup, args.param)
+    fixed = _parse_settings(args.setup, args.set or [])
+    if args.grid is not None:
+        if "grid" in swept:
+            raise UsageError("grid is swept (--param grid=...); do not also give --grid")
+        fixed["grid"] = args.grid
+    if args.workers is not None and args.scheduler is not None:
+        raise UsageError("give --workers (a local cluster) or --scheduler (an existing "
+                         "one), not both")
+    if args.workers is not None and args.workers < 0:
+        raise UsageError(f"--workers = {args.workers} must be >= 0 (0: in this process)")
+    if args.scheduler is not None:
+        client, workers = args.scheduler, None
+    elif args.workers == 0:
+        client, workers = "sequential", None
+    else:
+        client, workers = None, args.workers
+    out = Path(args.out or f"{args.setup}-sweep")
+    try:
+        sweeping.plan(args.setup, swept, fixed, out)
+    except (ValueError, TypeError) as error:
+        raise UsageError(str(error)) from None
+    if client != "sequential":
+        try:
+            import distributed  # noqa: F401
+        except ImportError:
+            raise UsageError(sweeping.INSTALL_HINT) from None
+    total = 1
+    for values in swept.values():
+        total *= len(values)
+    where = {"sequential": "in this process"}.get(client, f"on {client}" if client else
+                                                  f"on a local cluster of "
+                                                  f"{workers or sweeping.default_workers(total)}"
+                                                  " workers")
+    print(f"sweeping {args.setup} over {', '.join(swept)}: {total} points {where}, "
+          f"files in {out}/", file=sys.stderr)
+    try:
+        dataset = sweeping.sweep(args.setup, swept, fixed=fixed, out=out, client=client,
+                                 workers=workers,
+                                 progress=False if args.no_progress else None)
+    except (ValueError, TypeError, FileExistsError) as error:
+        raise UsageError(str(error)) from None
+    except OSError as error:  # the scheduler cannot be reached, the disk is full
+        print(f"spectralcell: error: {error}", file=sys.stderr)
+        return 1
+    except KeyboardInterrupt:
+        print("\nspectralcell: interrupted; the points done are kept, the same command "
+              "continues the sweep", file=sys.stderr)
+        return 130
+    status = dataset["point_status"].values.ravel()
+    print(f"wrote {out / sweeping.COMBINED_NAME}: {(status == 'done').sum()} of {total} "
+          f"points done")
+    if not args.no_png:
+        from .plot import save_figure
+
+        png = Path(args.png or out / "sweep.png")
+        try:
+            save_figure(dataset, png)
+            print(f"wrote {png}")
+        except (ValueError, KeyError) as error:  # nothing to draw for this set-up
+            print(f"no figure: {error}", file=sys.stderr)
+    failed = [(f, e) for f, e, s in zip(dataset["point_file"].values.ravel(),
+                                        dataset["point_error"].values.ravel(), status)
+              if s != "done"]
+    for name, error in failed:
+        print(f"  failed: {name}: {error}", file=sys.stderr)
+    if failed:
+        print(f"spectralcell: {len(failed)} point(s) failed; rerun the same command to "
+              "try them again (the points done are skipped)", file=sys.stderr)
+        return 1
+    return 0
 
 
 @contextlib.contextmanager
@@ -458,6 +561,35 @@ def build_parser() -> argparse.ArgumentParser:
                     "to.")
     info.add_argument("path", help="a netCDF result file")
     info.set_defaults(handler=_command_info)
+    sweep = commands.add_parser(
+        "sweep", help="run a set-up over parameter values, one combined dataset",
+        description="Run a set-up at every combination of the --param values, each point "
+                    "streaming to its own file DIR/NAME=VALUE_....nc, on a dask.distributed "
+                    "cluster (default: a local one, one process per core), and combine "
+                    "them into DIR/sweep.nc with one dimension per swept parameter. "
+                    "Running the same command again skips the points done and continues "
+                    "the others. Needs pip install \"spectralcell[sweep]\" unless "
+                    "--workers 0.")
+    sweep.add_argument("setup", help=f"set-up name ({', '.join(setups.names())})")
+    sweep.add_argument("--param", action="append", required=True, metavar="NAME=V1,V2,...",
+                       help="a swept parameter and its values (repeatable: the sweep runs "
+                            "the product)")
+    sweep.add_argument("--set", action="append", metavar="NAME=VALUE",
+                       help="fix a parameter at every point (repeatable)")
+    sweep.add_argument("--grid", type=int, help="grid points per side at every point")
+    sweep.add_argument("--workers", type=int, metavar="N",
+                       help="worker processes of the local cluster (default: one per core, "
+                            "at most one per point); 0: run the points one after another "
+                            "in this process")
+    sweep.add_argument("--scheduler", metavar="ADDRESS",
+                       help="run on an existing dask cluster, e.g. tcp://HOST:8786 (its "
+                            "workers must see DIR)")
+    sweep.add_argument("--out", metavar="DIR", help="directory of the results "
+                                                    "(default: SETUP-sweep)")
+    sweep.add_argument("--png", help="figure path (default: DIR/sweep.png)")
+    sweep.add_argument("--no-png", action="store_true", help="do not draw the figure")
+    sweep.add_argument("--no-progress", action="store_true", help="no progress bar")
+    sweep.set_defaults(handler=_command_sweep)
     return parser
 
 
