@@ -152,3 +152,18 @@ def test_console_script_help():
                             capture_output=True, text=True, check=True)
     assert "--set" in result.stdout and "--grid" in result.stdout
 
+
+
+def test_run_repr_names_what_differs_from_the_defaults():
+    run = sc.setups.adhered_disk(**SMALL)
+    text = repr(run)
+    assert text.startswith("Run('adhered-disk': plane-stress, grid 96×96, semi-implicit")
+    declared = sc.setups.parameters("adhered-disk")
+    changed = [k for k, v in SMALL.items() if declared[k].default != v]
+    assert "dt" not in changed  # SMALL gives the default dt: not repeated
+    for name in changed:
+        assert f"{name}={SMALL[name]!r}" in text
+    assert "stiffness_ratio" not in text and "dt=" not in text
+    assert f"; {len(declared) - len(changed)} more at their defaults)" in text
+    assert repr(sc.setups.adhered_disk()).endswith(
+        f"all {len(declared)} parameters at their defaults)")

@@ -201,11 +201,18 @@ class Run:
     stages: tuple = ()
 
     def __repr__(self):
-        changed = ", ".join(f"{k}={v!r}" for k, v in self.parameters.items())
+        from . import REGISTRY
+
+        declared = REGISTRY[self.setup][1] if self.setup in REGISTRY else {}
+        changed = [f"{k}={v!r}" for k, v in self.parameters.items()
+                   if k not in declared or declared[k].default != v]
+        rest = len(self.parameters) - len(changed)
+        settings = ", ".join(changed) + (f"; {rest} more at their defaults" if changed else
+                                         f"all {rest} parameters at their defaults")
         return (f"Run({self.setup!r}: {self.model.geometry.name}, grid "
                 f"{self.model.grid.shape[0]}×{self.model.grid.shape[1]}, "
                 f"{self.stepper.scheme.name} dt ≤ {self.stepper.numerics.dt:g} s, "
-                f"t_end = {self.t_end:g} s; {changed})")
+                f"t_end = {self.t_end:g} s; {settings})")
 
     def parameter_record(self) -> dict:
         """Every parameter of the run (the ``parameters`` attribute of results)."""
