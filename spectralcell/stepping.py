@@ -421,9 +421,11 @@ class Stepper:
         cell, fft = model.cell, model.fft
         limit = model.step_limit()
         if limit < numerics.dt and not self._warned_limit:
-            logger.warning("the time step is limited to %.3g s (below dt = %.3g s) by an "
-                           "explicitly treated force (cortical tension: 0.5 ξΔx²/λ_S)",
-                           limit, numerics.dt)
+            limiting = min(model.forces, key=lambda term: term.step_limit(cell, model.grid))
+            logger.warning("the time step is limited to %.3g s (below dt = %.3g s) by the "
+                           "explicitly treated force term %s%s", limit, numerics.dt,
+                           limiting.name, " (0.5 ξΔx²/λ_S)" if limiting.name ==
+                           "cortical_tension" else "")
             self._warned_limit = True
         dt = min(state.dt or numerics.dt, numerics.dt, limit)
         if dt_limit is not None:

@@ -195,9 +195,9 @@ def run_point(setup: str, parameters: dict, path, checkpoint_every: float = 60.0
     try:
         state = _stored_state(path, parameters)
         if state == "finished":
-            return {**result, "status": "done", "error": "", "resumed": False, "wall": 0.0}
+            return {**result, "status": "done", "error": "", "resumed": False, "wall": None}
         if state == "foreign":
-            return {**result, "status": "failed", "resumed": False, "wall": 0.0,
+            return {**result, "status": "failed", "resumed": False, "wall": None,
                     "error": f"{path} holds another run; not replaced"}
         resumed = checkpoint_path(path).exists()
         if resumed:
@@ -231,15 +231,31 @@ def _local_cluster(workers: int):
     distributed_logger = logging.getLogger("distributed")
     if distributed_logger.getEffectiveLevel() < logging.WARNING:
         distributed_logger.setLevel(logging.WARNING)
-    # one FFT/BLAS thread per worker process; a point whose worker dies is
-    # tried once more, then recorded as failed
-    # (no statistical profiler in the workers: it samples their stacks every 10 ms)
+    # A point whose worker dies is tried once more, then recorded as failed.
+    # The worker processes get one FFT/BLAS thread each and NOT dask's default
+    # MALLOC_TRIM_THRESHOLD_=65536: setting it switches off glibc's dynamic
+    # mmap threshold, so that every temporary array of a step (0.5 MB at
+    # 256²) is mapped and page-faulted anew; measured on this machine, a point
+    # of the adhered disk at 256² took 7.1 s in such a worker against 3.5 s
+    # without it and 2.9 s in a plain process (benchmarks/sweep.py). No
+    # statistical profiler either: it samples the workers' stacks every 10 ms.
+    environment = {"OMP_NUM_THREADS": 1, "OPENBLAS_NUM_THREADS": 1, "MKL_NUM_THREADS": 1,
+                   "MALLOC_TRIM_THRESHOLD_": None}  # None: not set (distributed's rule)
     with dask.config.set({"distributed.scheduler.allowed-failures": 1,
-                          "distributed.worker.profile.enabled": False}):
-        cluster = LocalCluster(n_workers=workers, threads_per_worker=1, processes=True,
-                               dashboard_address=None, silence_logs=logging.ERROR,
-                               env={"OMP_NUM_THREADS": "1", "OPENBLAS_NUM_THREADS": "1",
-                                    "MKL_NUM_THREADS": "1"})
+                          "distributed.worker.profile.enabled": False,
+                          "distributed.nanny.pre-spawn-environ": environment,
+                          "distributed.admin.tick.interval": "500ms",
+                          "distributed.admin.system-monitor.interval": "2s",
+                          "distributed.worker.memory.monitor-interval": "1s"}):
+        try:
+            cluster = LocalCluster(n_workers=workers, threads_per_worker=1, processes=True,
+                                   dashboard_address=None, silence_logs=logging.ERROR)
+        except RuntimeError as error:
+            raise RuntimeError(
+                f"the local dask workers did not start ({error}). Called from a script? "
+                "Each worker process imports the script's module again: put the call "
+                "to sweep() under `if __name__ == \"__main__\":` (as for any "
+                "multiprocessing code), or pass client=\"sequential\"") from error
     return Client(cluster), cluster
 
 
@@ -338,8 +354,10 @@ def sweep(setup, parameters: Mapping[str, Sequence], *, fixed: Mapping | None = 
                               f"results: choose another out than {out} or move them away")
     out.mkdir(parents=True, exist_ok=True)
     fixed_record = {k: v for k, v in points[0].parameters.items() if k not in swept}
-    outcome = {p.path: {"status": "done", "error": ""} for p in points
-               if states[p.path] == "finished"}
+    earlier = _earlier_entries(out)
+    outcome = {p.path: {"status": "done", "error": "",
+                        "wall": earlier.get(p.path.name, {}).get("wall")}
+               for p in points if states[p.path] == "finished"}
     todo = [p for p in points if p.path not in outcome]
     _write_manifest(out, name, swept, fixed_record, points, outcome)
     logger.info("sweep %s: %d points, %d done before, %d to run", name, len(points),
@@ -408,15 +426,28 @@ def _run_all(client, name, todo, checkpoint_every):
         yield point, result
 
 
+def _earlier_entries(out: Path) -> dict:
+    """The point entries of an earlier manifest in ``out``, by file name."""
+    try:
+        return {entry["file"]: entry for entry in read_manifest(out)["points"]}
+    except (FileNotFoundError, ValueError, KeyError, TypeError):
+        return {}
+
+
 def _write_manifest(out: Path, name, swept, fixed, points, outcome):
+    """``sweep.json``: per point its values, file, status (pending, done,
+    failed), error, and the wall time of its run (s, that of the run that
+    finished it; None when unknown)."""
     from .io import _json_default, atomic_path
 
+    def entry(point):
+        result = outcome.get(point.path, {})
+        return {"values": point.values, "file": point.path.name,
+                "status": result.get("status", "pending"), "error": result.get("error", ""),
+                "wall": result.get("wall")}
+
     manifest = {"setup": name, "swept": swept, "fixed": fixed,
-                "points": [{"values": p.values, "file": p.path.name,
-                            **{k: outcome.get(p.path, {}).get(k, "pending" if k == "status"
-                                                              else "")
-                               for k in ("status", "error")}}
-                           for p in points]}
+                "points": [entry(p) for p in points]}
     with atomic_path(out / MANIFEST_NAME) as temporary:
         Path(temporary).write_text(json.dumps(manifest, indent=1, default=_json_default))
 

@@ -198,7 +198,7 @@ def test_plates_that_run_out_of_the_domain_stop_the_run():
 
 
 @pytest.mark.parametrize("safety,stable", [(0.5, True), (8.0, False)])
-def test_tension_step_limit_keeps_large_steps_stable(safety, stable, monkeypatch):
+def test_tension_step_limit_keeps_large_steps_stable(safety, stable, monkeypatch, caplog):
     """Cortical tension is explicit: with ξ = 0.004 a fixed dt = 0.01 s blows
     up at once. The step limit 0.5 ξΔx²/λ_S keeps the run stable; 16 times
     that limit (safety 8) is beyond the measured threshold and fails."""
@@ -213,7 +213,10 @@ def test_tension_step_limit_keeps_large_steps_stable(safety, stable, monkeypatch
     limit = 0.5 * 0.004 * GRID.dx ** 2 / 1.0
     assert model.step_limit() == pytest.approx(limit * safety / 0.5)
     if stable:
-        end, history = integrate(stepper, state, 0.3, progress=False)
+        with caplog.at_level("WARNING", logger="spectralcell.stepping"):
+            end, history = integrate(stepper, state, 0.3, progress=False)
+        warnings = [r.getMessage() for r in caplog.records if "limited to" in r.getMessage()]
+        assert len(warnings) == 1 and "force term cortical_tension" in warnings[0]
         assert max(history.dt) <= model.step_limit() * (1 + 1e-12)
         assert np.abs(end.displacement).max() < 1.0  # u ≈ 0.5 µm at the edge
     else:

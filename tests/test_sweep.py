@@ -195,6 +195,21 @@ def test_local_cluster_gives_the_same_values(tmp_path, sequential):
     assert (ds.point_status == "done").all()
 
 
+def test_local_workers_have_one_thread_and_no_malloc_trim_threshold():
+    """dask's default MALLOC_TRIM_THRESHOLD_ makes a step twice as slow
+    (every temporary array mapped anew); the local cluster leaves it out."""
+    client, cluster = sweeping._local_cluster(1)
+    try:
+        environment = client.run(lambda: {k: os.environ.get(k) for k in (
+            "MALLOC_TRIM_THRESHOLD_", "OMP_NUM_THREADS")})
+        assert list(environment.values()) == [{"MALLOC_TRIM_THRESHOLD_": None,
+                                               "OMP_NUM_THREADS": "1"}]
+        assert list(client.nthreads().values()) == [1]
+    finally:
+        client.close()
+        cluster.close()
+
+
 class DaskCluster:
     """`dask scheduler` and `dask worker` processes on 127.0.0.1."""
 
