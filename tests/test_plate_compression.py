@@ -37,6 +37,20 @@ def test_force_grows_with_compression_and_matches_the_time_series(reference):
     assert ds.compression.attrs["units"] == "1" and ds.plate_force.attrs["units"] == "nN"
 
 
+def test_xarray_plots_the_curve_with_units_on_the_axes(reference):
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    lines = reference.plate_force.plot(marker="o")
+    ax = lines[0].axes
+    assert ax.get_xlabel().startswith("compression δ/(2R_C)") and ax.get_xlabel().endswith("[1]")
+    assert ax.get_ylabel().startswith("plate force") and ax.get_ylabel().endswith("[nN]")
+    np.testing.assert_array_equal(lines[0].get_ydata(), reference.plate_force.values)
+    plt.close(ax.figure)
+
+
 def test_retraction_retraces_the_loading_curve(reference):
     """Linear elasticity has no hysteresis: with the plates back at a
     position of the loading, force and compression are those of the loading

@@ -378,3 +378,18 @@ def test_cli_sweep_in_process_and_its_errors(tmp_path, capsys):
     assert cli.main(["sweep", "disk", "--param", "f=0"]) == 2
     assert "valid: adhered-disk" in capsys.readouterr().err
     assert not (tmp_path / "bad").exists()
+
+
+def test_without_dask_the_cli_says_how_to_install_it(tmp_path, capsys, monkeypatch):
+    monkeypatch.setitem(sys.modules, "distributed", None)  # import distributed fails
+    code = cli.main(["sweep", "adhered-disk", "--param", "stiffness_ratio=1,10",
+                     "--out", str(tmp_path / "s")])
+    assert code == 2
+    assert 'pip install "spectralcell[sweep]"' in capsys.readouterr().err
+    with pytest.raises(ImportError, match=r"spectralcell\[sweep\]"):
+        sc.sweep("adhered-disk", {"stiffness_ratio": [1.0]}, fixed=SMALL, out=tmp_path / "p")
+    # in this process it needs no dask
+    assert cli.main(["sweep", "adhered-disk", "--param", "stiffness_ratio=1", "--grid", "64",
+                     "--set", "domain_size=24", "--set", "cell_radius=6", "--set",
+                     "interface_width=0.8", "--workers", "0", "--out", str(tmp_path / "q"),
+                     "--no-png"]) == 0
