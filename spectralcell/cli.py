@@ -422,6 +422,12 @@ def describe(ds, path="") -> str:
         times = np.asarray(ds["time"].values, dtype=float)
         field("time", f"{np.nanmin(times):g} … {np.nanmax(times):g} s, "
                       f"{times.size} records")
+    elif "time" in ds.coords and ds.sizes.get("time_index", 0):  # a sweep of adaptive runs
+        times = np.asarray(ds["time"].values, dtype=float)
+        counts = np.isfinite(times).sum(axis=-1)
+        field("time", f"{np.nanmin(times):g} … {np.nanmax(times):g} s, {counts.min()} to "
+                      f"{counts.max()} records a point (on time_index: the points' times "
+                      "differ)")
     else:
         field("time", "no records yet" if "time" in ds.dims else "no time series")
     count = ds.sizes.get("snapshot", 0)

@@ -363,6 +363,11 @@ def test_cli_sweep_in_process_and_its_errors(tmp_path, capsys):
     assert "2 of 2 points done" in capsys.readouterr().out
     with xr.open_dataset(out / "sweep.nc") as ds:
         assert ds.edge_displacement_error.dims == ("stiffness_ratio",)
+        lengths = ds.time.notnull().sum("time_index").values
+    assert cli.main(["info", str(out / "sweep.nc")]) == 0
+    text = capsys.readouterr().out
+    assert "2 of 2 points done" in text and "stiffness_ratio = 1, 10" in text
+    assert f"{lengths.min()} to {lengths.max()} records a point" in text
     for bad, message in [
         (["--param", "stifness_ratio=1,2"], "valid: .*stiffness_ratio"),
         (["--param", "stiffness_ratio=1,x"], "'x' is not a number"),
