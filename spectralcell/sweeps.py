@@ -186,8 +186,7 @@ def run_point(setup: str, parameters: dict, path, checkpoint_every: float = 60.0
     import time
 
     from . import setups
-    from .setups.base import RunFailed
-    from .streaming import Schedule, checkpoint_path
+    from .streaming import Schedule, checkpoint_path, read_checkpoint
 
     path = Path(path)
     start = time.perf_counter()
@@ -202,13 +201,13 @@ def run_point(setup: str, parameters: dict, path, checkpoint_every: float = 60.0
         resumed = checkpoint_path(path).exists()
         if resumed:
             try:
-                setups.resume(path, progress=False)
-            except RunFailed:
-                raise
+                read_checkpoint(checkpoint_path(path))
             except (ValueError, OSError) as error:  # an unusable checkpoint: start again
                 logger.warning("%s: cannot continue (%s); starting the point again", path, error)
                 resumed = False
-        if not resumed:
+        if resumed:  # a failure while it runs (a full disk) fails the point, keeping both
+            setups.resume(path, progress=False)
+        else:
             path.parent.mkdir(parents=True, exist_ok=True)
             run = setups.get(setup)(**parameters)
             run.execute(progress=False, out=path, overwrite=True,

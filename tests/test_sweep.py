@@ -175,6 +175,17 @@ def test_a_point_that_fails_is_recorded_and_the_others_finish(tmp_path, monkeypa
     assert done.stat().st_mtime_ns == stamp  # only the missing point ran
 
 
+def test_a_point_with_an_unusable_checkpoint_is_run_again(tmp_path, separate):
+    swept = {"stiffness_ratio": [1.0], "nucleus_radius_ratio": [0.4]}
+    (tmp_path / "stiffness_ratio=1_nucleus_radius_ratio=0.4.nc.checkpoint").write_bytes(
+        b"not a checkpoint")
+    ds = sc.sweep("adhered-disk", swept, fixed=SMALL, out=tmp_path, client="sequential")
+    assert (ds.point_status == "done").all()
+    reference = separate[(("stiffness_ratio", 1.0), ("nucleus_radius_ratio", 0.4))]
+    np.testing.assert_array_equal(ds.rho.isel(stiffness_ratio=0, nucleus_radius_ratio=0),
+                                  reference.rho)
+
+
 def test_a_swept_grid_makes_the_fields_ragged(tmp_path):
     ds = sc.sweep("adhered-disk", {"grid": [64, 80]}, fixed={k: v for k, v in SMALL.items()
                                                             if k != "grid"},
