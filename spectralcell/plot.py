@@ -481,9 +481,13 @@ def sweep_summary(ds, var, x=None, ax=None):
     error_name = f"{var}_error"
     errors = ds[error_name].transpose(x, *others) \
         if error_name in ds and set(ds[error_name].dims) == set(data.dims) else None
+    if x in data.coords and np.issubdtype(data[x].dtype, np.number):
+        # the line joins the points in the order of x, not in the order swept
+        data = data.sortby(x)
+        errors = None if errors is None else errors.sortby(x)
     if ax is None:
         _, ax = plt.subplots(figsize=(6, 4.2), constrained_layout=True)
-    abscissa = ds[x].values if x in ds.coords else np.arange(ds.sizes[x])
+    abscissa = data[x].values if x in data.coords else np.arange(data.sizes[x])
     for combination in itertools.product(*(range(ds.sizes[d]) for d in others)):
         where = dict(zip(others, combination))
         line_label = ", ".join(_value_text(ds, d, ds[d].values[i]) if d in ds.coords

@@ -274,6 +274,34 @@ def test_sweep_summary_of_three_parameters_and_errors():
         plot.sweep_summary(ds, "relaxation_time", x="grid")
 
 
+def test_sweep_summary_joins_the_points_in_the_order_of_x():
+    """Values swept out of order (--param friction=0.008,0.002,0.004): each
+    line runs along x, and its errors stay with their points."""
+    ds = synthetic_sweep().isel(friction=[2, 0, 1])
+    ds["relaxation_time_error"] = 0.01 * ds.relaxation_time
+    ax = plot.sweep_summary(ds, "relaxation_time", x="friction")
+    assert len(ax.containers) == 3
+    for container, ratio in zip(ax.containers, ds.stiffness_ratio.values):
+        line, _, (bars,) = container.lines
+        expected = ds.relaxation_time.sel(stiffness_ratio=ratio,
+                                          friction=[0.002, 0.004, 0.008]).values
+        np.testing.assert_array_equal(line.get_xdata(), [0.002, 0.004, 0.008])
+        np.testing.assert_array_equal(line.get_ydata(), expected)
+        np.testing.assert_allclose([s[1, 1] - s[0, 1] for s in bars.get_segments()],
+                                   0.02 * expected)   # each error bar at its point
+
+
+def test_sweep_summary_of_one_swept_parameter():
+    ds = synthetic_sweep(sweep_attr="dict").isel(friction=1, drop=True)
+    ds.attrs["sweep"] = json.dumps({"setup": "adhesion-failure",
+                                    "swept": {"stiffness_ratio": [1.0, 2.0, 10.0]}})
+    assert plot.swept_dims(ds) == ["stiffness_ratio"]
+    fig = plot.figure(ds)
+    (line,) = fig.axes[0].lines
+    np.testing.assert_array_equal(line.get_ydata(), ds.relaxation_time.values)
+    assert fig.axes[0].get_legend() is None
+
+
 def test_sweep_summary_refuses_what_is_not_a_scalar_result():
     ds = synthetic_sweep()
     with pytest.raises(ValueError, match="sweep results: relaxation_time, steps$"):
