@@ -327,9 +327,33 @@ def _open_result(path):
         except ValueError as error:   # not a netCDF file at all
             raise UsageError(f"cannot read {path} as a netCDF result file: {error}") from None
     try:
-        yield dataset
+        yield _complete_records(dataset) if dataset.attrs.get("status") == "running" \
+            else dataset
     finally:
         dataset.close()
+
+
+#: what netCDF reads for a value not written yet (the variables have no _FillValue)
+_UNWRITTEN = 9.969209968386869e36
+
+
+def _complete_records(ds):
+    """A streamed file without its last time record or snapshot when that is
+    half written (the run appends a record's series one by one, and a
+    snapshot's fields before its time; a run killed while appending leaves
+    them so too): unwritten values read as netCDF's fill value."""
+    import numpy as np
+
+    keep = {}
+    series = [v for v in ds.variables.values() if v.dims == ("time",)]
+    if ds.sizes.get("time", 0) and series:
+        written = np.logical_and.reduce([np.asarray(v.values) != _UNWRITTEN for v in series])
+        keep["time"] = int(np.argmin(written)) if not written.all() else written.size
+    if ds.sizes.get("snapshot", 0) and "snapshot_time" in ds.variables:
+        written = np.asarray(ds["snapshot_time"].values) != _UNWRITTEN
+        keep["snapshot"] = int(np.argmin(written)) if not written.all() else written.size
+    keep = {dim: slice(0, n) for dim, n in keep.items() if n < ds.sizes[dim]}
+    return ds.isel(keep) if keep else ds
 
 
 def _command_plot(args) -> int:

@@ -454,6 +454,38 @@ def test_cli_info_of_a_file_being_written(files, tmp_path, capsys):
     assert cli.main(["plot", str(path)]) == 0 and path.with_suffix(".png").exists()
 
 
+def test_cli_reads_a_file_with_a_half_written_record(tmp_path, capsys):
+    """A run appends a record's series one by one and a snapshot's fields
+    before its time; what is not written yet reads as netCDF's fill value
+    (9.97e36), which info and plot must leave out, not show."""
+    import netCDF4
+
+    from spectralcell.streaming import ResultStream
+
+    path = tmp_path / "live.nc"
+    axis = (np.arange(8.0) - 4, {"units": "µm", "long_name": "x"})
+    stream = ResultStream.create(
+        path, coords={"y": axis, "x": axis}, mirror=False,
+        field_names={"rho": ("cell phase field ρ", "1"), "psi": ("nucleus phase field ψ", "1")},
+        series={"mean_displacement": ("µm", "⟨|u|⟩"), "cell_volume": ("µm²", "cell area")},
+        attrs={"title": "live", "setup": "adhered-disk"})
+    disk = np.zeros((8, 8))
+    disk[2:6, 2:6] = 1.0
+    stream.append([{"time": t, "mean_displacement": t, "cell_volume": 16.0} for t in (0.1, 0.2)],
+                  [(0.0, {"rho": disk, "psi": 0 * disk}), (0.2, {"rho": disk, "psi": 0 * disk})])
+    with netCDF4.Dataset(path, "a") as nc:      # the next record and snapshot, half written
+        nc["time"][2], nc["mean_displacement"][2] = 0.3, 0.3
+        nc["rho_snapshot"][2] = disk
+    assert cli.main(["info", str(path)]) == 0
+    out = capsys.readouterr().out
+    assert "0.1 … 0.2 s, 2 records" in out and "snapshots:  2, t = 0 … 0.2 s" in out, out
+    with cli._open_result(path) as ds:
+        assert ds.sizes["time"] == 2 and ds.sizes["snapshot"] == 2
+        assert float(ds.cell_volume.max()) == 16.0
+    assert cli.main(["plot", str(path), "--var", "psi"]) == 0
+    assert cli.main(["plot", str(path)]) == 0
+
+
 def test_every_command_has_help(capsys):
     parser = cli.build_parser()
     commands = next(a for a in parser._actions if a.dest == "command").choices
