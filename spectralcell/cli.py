@@ -375,14 +375,13 @@ def _command_plot(args) -> int:
         raise UsageError("--time needs --var NAME: the field to show at that time (e.g. "
                          "--var rho)")
     with _open_result(source) as ds:
-        if args.var and args.var not in ds.variables and \
-                args.var not in plot.field_names(ds):
-            raise UsageError(f"no variable {args.var!r} in {source}; variables to plot: "
-                             f"{', '.join(plot.plottable_variables(ds)) or 'none'}")
         try:
             plot.save_figure(ds, out, var=args.var, time=args.time)
-        except ValueError as error:
+        except ValueError as error:   # a variable or time it cannot draw: names the valid
             raise UsageError(str(error)) from None
+        except OSError as error:      # a folder that does not exist, a full disk
+            print(f"spectralcell: error: cannot write {out}: {error}", file=sys.stderr)
+            return 1
     print(f"wrote {out}")
     return 0
 

@@ -414,6 +414,13 @@ def test_cli_plot_unreadable_or_missing_files(tmp_path, capsys):
     assert "cannot read" in capsys.readouterr().err
 
 
+def test_cli_plot_to_a_folder_that_does_not_exist(files, tmp_path, capsys):
+    assert cli.main(["plot", str(files["adhered-disk"]), "--out",
+                     str(tmp_path / "none" / "x.png")]) == 1
+    err = capsys.readouterr().err
+    assert "cannot write" in err and "Traceback" not in err
+
+
 def test_cli_plot_a_sweep(tmp_path, capsys):
     path = tmp_path / "sweep.nc"
     synthetic_sweep(sweep_attr="dict").to_netcdf(path)
