@@ -1,7 +1,7 @@
 """Matplotlib figures drawn from result datasets (never from a model).
 
 Every function here reads an :class:`xarray.Dataset` as the set-ups and
-:mod:`spectralcell.sweep` write it (or as read back from its netCDF file,
+:mod:`spectralcell.sweeps` write it (or as read back from its netCDF file,
 also while a run is still streaming to it) and labels its axes from the
 variables' ``long_name`` and ``units`` attributes.
 
@@ -28,6 +28,8 @@ import re
 import textwrap
 
 import numpy as np
+
+from . import shapes
 
 #: the scalars a sweep's standard figure shows, the first present
 HEADLINE_SCALARS = ("effective_modulus", "relaxation_time", "edge_displacement_error",
@@ -65,9 +67,11 @@ def label(variable, width=48) -> str:
 
 
 def _parameters(ds) -> dict:
+    from .io import parameters_of
+
     try:
-        return json.loads(ds.attrs["parameters"])
-    except (KeyError, TypeError, ValueError):
+        return parameters_of(ds)
+    except (TypeError, ValueError):   # not recorded (a dataset made by hand)
         return {}
 
 
@@ -590,9 +594,8 @@ def adhesion_pattern_figure(ds):
     limits = _clipped_limits(ds["stress_trace"].values / (scale or 1.0))
     field_map(ds, "stress_trace", ax=axes[0], scale=scale, limits=limits,
               scale_label="tr Σ / (σ0 d)" if scale else None)
-    half_w, half_h = p["cell_width"] / 2, p["cell_height"] / 2
-    _spots(axes[0], [(-half_w, -half_h), (half_w, -half_h), (half_w, half_h),
-                     (-half_w, half_h)], p["spot_radius"])
+    _spots(axes[0], shapes.rectangle_vertices(p["cell_width"], p["cell_height"]),
+           p["spot_radius"])   # on the corners, as the set-up puts them
     axes[0].axhline(0.0, color="0.3", lw=0.6, ls=":")
     axes[0].set_title("tr Σ with the ρ = ½ (solid) and ψ = ½ (dashed) contours; spots "
                       "green, colours clipped at the spots", fontsize=9)
@@ -630,10 +633,10 @@ def adhesion_failure_figure(ds):
     limits = _clipped_limits(ds["stress_trace"].values / (scale or 1.0))
     field_map(ds, "stress_trace", ax=ax, scale=scale, limits=limits,
               scale_label="tr Σ / (σ0 d)" if scale else None)
+    from .setups.adhesion_failure import spot_centers
+
     edge = p["hexagon_edge"]
-    angles = 2 * np.pi * np.arange(6) / 6
-    _spots(ax, np.column_stack([edge * np.cos(angles), edge * np.sin(angles)]),
-           p["spot_radius"], removed=(0,))
+    _spots(ax, spot_centers(edge), p["spot_radius"], removed=(0,))   # the first is removed
     title = f"relaxed, t = {float(ds['time'][-1]):.3g} s"
     if "removal_time" in ds and ds.sizes.get("snapshot", 0):
         removal = float(ds["removal_time"])
