@@ -98,6 +98,8 @@ def test_streamed_run_gives_the_in_memory_curve(tmp_path, reference):
 
 @pytest.mark.parametrize("given,match", [
     (dict(plate_clearance=-1.0), "plate_clearance"),
+    (dict(plate_step=2.2250738585072014e-308),  # found by hypothesis: 10³⁰⁸ stages
+     r"plate_step = 2.22507e-308 µm is below .*Δz/100 = 0.00375 µm"),
     (dict(cell_radius=11.0), "cell_radius = 11.0 µm .* with plate_clearance = 0.5 µm does not "
                              "fit"),
     (dict(nucleus_volume_fraction=0.95), "nucleus_volume_fraction"),

@@ -167,6 +167,11 @@ def plate_compression(**parameters) -> Run:
             f"(R_N = {nucleus_radius:.4g} µm) must lie inside the cell (cell_radius = "
             f"{radius} µm, half-height {semi_high:.4g} µm) by 2 interface_width = "
             f"{2 * width:g} µm")
+    if 0 < p["plate_step"] < grid.dy / 100:  # (hypothesis found 2e-308 µm: 10³⁰⁸ stages)
+        raise ValueError(
+            f"plate_step = {p['plate_step']:g} µm is below a hundredth of the grid spacing "
+            f"(Δz/100 = {grid.dy / 100:.4g} µm at grid = {p['grid']}): use plate_step >= "
+            f"{grid.dy / 100:.4g} µm, or 0 for one grid spacing")
     step = p["plate_step"] or grid.dy
     lowest = semi_high - radius * p["max_compression"]
     count = max(1, math.ceil((start - lowest) / step - 1e-9))
