@@ -40,24 +40,35 @@ class UsageError(Exception):
     """A user error: printed plainly, exit status 2."""
 
 
+def _named_option(option: str, item: str, setup: str, declared: dict, form: str):
+    """``(name, text)`` of ``--OPTION NAME=TEXT``; a name the set-up does not
+    declare is refused with the valid ones."""
+    if "=" not in item:
+        raise UsageError(f"{option} {item!r}: expected {form}")
+    name, text = (s.strip() for s in item.split("=", 1))
+    if name not in declared:
+        raise UsageError(f"unknown parameter {name!r} for set-up {setup!r}; valid: "
+                         f"{', '.join(sorted(declared))}")
+    return name, text
+
+
+def _parse_value(parameter, text: str):
+    """A command-line value; a bad one is refused with the allowed range."""
+    try:
+        return parameter.parse(text)
+    except (ValueError, TypeError) as error:
+        message = str(error)
+        if "allowed" not in message and "one of" not in message:
+            message += f" (allowed: {_allowed(parameter)})"
+        raise UsageError(message) from None
+
+
 def _parse_settings(setup: str, items: list[str]) -> dict:
     declared = setups.parameters(setup)
     values = {}
     for item in items:
-        if "=" not in item:
-            raise UsageError(f"--set {item!r}: expected NAME=VALUE")
-        name, text = (s.strip() for s in item.split("=", 1))
-        if name not in declared:
-            raise UsageError(f"unknown parameter {name!r} for set-up {setup!r}; valid: "
-                             f"{', '.join(sorted(declared))}")
-        try:
-            values[name] = declared[name].parse(text)
-        except (ValueError, TypeError) as error:
-            message = str(error)
-            allowed = _allowed(declared[name])
-            if "allowed" not in message and "one of" not in message:
-                message += f" (allowed: {allowed})"
-            raise UsageError(message) from None
+        name, text = _named_option("--set", item, setup, declared, "NAME=VALUE")
+        values[name] = _parse_value(declared[name], text)
     return values
 
 
@@ -206,21 +217,13 @@ def _parse_sweep(setup: str, items: list[str]) -> dict:
     declared = setups.parameters(setup)
     swept = {}
     for item in items:
-        if "=" not in item:
-            raise UsageError(f"--param {item!r}: expected NAME=V1,V2,...")
-        name, text = (s.strip() for s in item.split("=", 1))
-        if name not in declared:
-            raise UsageError(f"unknown parameter {name!r} for set-up {setup!r}; valid: "
-                             f"{', '.join(sorted(declared))}")
+        name, text = _named_option("--param", item, setup, declared, "NAME=V1,V2,...")
         if name in swept:
             raise UsageError(f"--param {name} given twice; list all its values in one")
         texts = [t.strip() for t in text.split(",") if t.strip()]
         if not texts:
             raise UsageError(f"--param {name}: no values given (NAME=V1,V2,...)")
-        try:
-            swept[name] = [declared[name].parse(t) for t in texts]
-        except (ValueError, TypeError) as error:
-            raise UsageError(str(error)) from None
+        swept[name] = [_parse_value(declared[name], t) for t in texts]
     return swept
 
 
