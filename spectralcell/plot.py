@@ -24,7 +24,6 @@ from __future__ import annotations
 
 import itertools
 import json
-import re
 import textwrap
 
 import numpy as np
@@ -350,8 +349,7 @@ def _contact_fit_curve(ds):
     modulus = float(ds["effective_modulus"])
     top = float(ds["compression"].max())
     if ds.attrs.get("geometry") == "axisymmetric":
-        match = re.search(r"R = ([0-9.eE+-]+) µm", ds.attrs.get("contact_fit", ""))
-        contact_radius = float(match.group(1)) if match else radius
+        contact_radius = float(ds["contact_radius"]) if "contact_radius" in ds else radius
         compression = np.linspace(0.0, top * 1.05, 200)
         force = fits.hertz_force(compression * diameter, contact_radius, modulus / (1 - nu ** 2))
         return compression, force

@@ -130,6 +130,7 @@ def test_sphere_between_plates():
     assert np.all(np.diff(secant) > 0)   # stiffening, unlike a linear spring
     assert 1.2 < float(ds.log_slope) < 1.6
     assert float(ds.initial_height) == pytest.approx(12.0, abs=0.05)
+    assert float(ds.contact_radius) == 6.0 and ds.contact_radius.attrs["units"] == "µm"
     assert ds.cell_volume.attrs["units"] == "µm³"
     # the volume of a nearly incompressible cell (ν = 0.48) changes little
     volume = ds.cell_volume.values

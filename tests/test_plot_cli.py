@@ -218,16 +218,19 @@ def test_force_compression_with_the_cylinder_law(results):
 
 
 def test_hertz_curve_of_the_sphere():
-    """The Hertz law drawn for an axisymmetric result (synthetic: exact Hertz data)."""
+    """The Hertz law drawn for an axisymmetric result (synthetic: exact Hertz data),
+    with the contact radius of the result (a pancake's poles: 2.5 R_C here)."""
     radius, nu, modulus = 6.0, 0.48, 1.5
+    contact_radius = 2.5 * radius
     compression = np.array([0.03, 0.06, 0.09])
-    force = fits.hertz_force(2 * radius * compression, radius, modulus / (1 - nu ** 2))
+    force = fits.hertz_force(2 * radius * compression, contact_radius, modulus / (1 - nu ** 2))
     ds = xr.Dataset({"plate_force": ("compression", force, {"units": "nN",
                                                             "long_name": "plate force"}),
-                     "effective_modulus": ((), modulus, {"units": "kPa"})},
+                     "effective_modulus": ((), modulus, {"units": "kPa"}),
+                     "contact_radius": ((), contact_radius, {"units": "µm"})},
                     coords={"compression": ("compression", compression, {"units": "1"})},
                     attrs={"geometry": "axisymmetric",
-                           "contact_fit": f"Hertz: ..., R = {radius} µm, E_eff = ...",
+                           "contact_fit": "Hertz: ..., E_eff = ...",
                            "parameters": json.dumps({"setup": {"cell_radius": radius,
                                                                "poisson_ratio": nu}})})
     ax = plot.force_compression(ds)

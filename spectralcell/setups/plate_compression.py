@@ -325,6 +325,9 @@ def _postprocess(run: Run, state, history, elapsed) -> xr.Dataset:
             if axisymmetric:
                 ds.attrs["contact_fit"] = (f"Hertz: F = (sqrt(2R) E'/3) δ^(3/2), R = "
                                            f"{contact_radius:.4g} µm, E_eff = E'(1 − ν²)")
+                scalars["contact_radius"] = (contact_radius, "µm",
+                                             "R of the Hertz law (radius of curvature of "
+                                             "the cell's poles)")
                 scalars["log_slope"] = (fit["log_slope"], "1",
                                         "slope of log F against log δ in the fit range")
                 scalars["log_slope_error"] = (fit["log_slope_error"], "1",
