@@ -667,7 +667,38 @@ def plate_compression_figure(ds):
         force_compression(ds, ax=axes[0])
     else:
         time_series(ds, "upper_plate_force", ax=axes[0])
-    ax = field_map(ds, "stress_trace", ax=axes[1])
+    _plates_map(ds, axes[1], p)
+    fig.suptitle(ds.attrs.get("title", ""))
+    return fig
+
+
+def viscoelastic_compression_figure(ds):
+    """Plates at a velocity: the plate force against the compression while
+    they move, with the force at the compression limit marked, and tr Σ at
+    the end with the plates' faces (at v = 0: the plate-compression figure)."""
+    p = _parameters(ds)["setup"]
+    if not p.get("plate_velocity") or ds["compression"].dims != ("time",):
+        return plate_compression_figure(ds)
+    plt = _pyplot()
+    fig, axes = plt.subplots(1, 2, figsize=(12, 4.8), constrained_layout=True)
+    ax = axes[0]
+    ax.plot(ds["compression"].values, ds["plate_force"].values,
+            label=f"v = {p['plate_velocity']:g} µm/s")
+    limit = p.get("compression_limit", 0.05)
+    ax.axvline(limit, color="0.6", lw=0.8)
+    ax.plot([float(ds["compression_at_limit"])], [float(ds["force_at_compression_limit"])],
+            "o", color="k", label=f"last δ/(2R_C) ≤ {limit:g}")
+    ax.set_xlabel(label(ds["compression"]))
+    ax.set_ylabel(label(ds["plate_force"]))
+    ax.legend()
+    _plates_map(ds, axes[1], p)
+    fig.suptitle(ds.attrs.get("title", ""))
+    return fig
+
+
+def _plates_map(ds, axes, p):
+    """tr Σ at the end of a plate run, with the plates' faces."""
+    ax = field_map(ds, "stress_trace", ax=axes)
     if "plate_position" in ds and ds.sizes.get("time", 0):
         face = float(ds["plate_position"].values[-1])
         for sign in (-1, 1):
@@ -680,8 +711,9 @@ def plate_compression_figure(ds):
     if ds.sizes.get("compression", 0):
         ax.set_title(f"end of the run (δ/(2R_C) = {float(ds['compression'][-1]):.3g} at the "
                      "last compression step); grey: plate faces", fontsize=9)
-    fig.suptitle(ds.attrs.get("title", ""))
-    return fig
+    elif "compression" in ds.coords:
+        ax.set_title(f"end of the run (δ/(2R_C) = {float(ds['compression'][-1]):.3g}); grey: "
+                     "plate faces", fontsize=9)
 
 
 def sweep_figure(ds):
@@ -724,7 +756,8 @@ def overview_figure(ds):
 FIGURES = {"adhered-disk": adhered_disk_figure,
            "adhesion-pattern": adhesion_pattern_figure,
            "adhesion-failure": adhesion_failure_figure,
-           "plate-compression": plate_compression_figure}
+           "plate-compression": plate_compression_figure,
+           "viscoelastic-compression": viscoelastic_compression_figure}
 
 
 def figure(ds):

@@ -29,6 +29,10 @@ SMALL = {
     "plate-compression": dict(grid=64, domain_size=24.0, cell_radius=6.0, interface_width=0.8,
                               plate_clearance=0.5, geometry="plane-strain",
                               error_tolerance=0.0, equilibrium_tolerance=5e-3),
+    "viscoelastic-compression": dict(grid=64, domain_size=24.0, cell_radius=6.0,
+                                     interface_width=0.8, plate_clearance=0.5,
+                                     geometry="plane-strain", max_compression=0.06,
+                                     plate_velocity=2.5),
 }
 
 
@@ -324,7 +328,8 @@ def test_sweep_figure_shows_the_headline_scalar():
 
 
 @pytest.mark.parametrize("setup,panels", [("adhered-disk", 3), ("adhesion-pattern", 2),
-                                          ("adhesion-failure", 2), ("plate-compression", 2)])
+                                          ("adhesion-failure", 2), ("plate-compression", 2),
+                                          ("viscoelastic-compression", 2)])
 def test_standard_figure_of_each_setup(results, setup, panels, tmp_path):
     assert set(plot.FIGURES) == set(SMALL)
     ds = results[setup]

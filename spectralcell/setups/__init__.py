@@ -11,12 +11,14 @@ from . import adhered_disk as _adhered_disk
 from . import adhesion_failure as _adhesion_failure
 from . import adhesion_pattern as _adhesion_pattern
 from . import plate_compression as _plate_compression
+from . import viscoelastic_compression as _viscoelastic_compression
 from .base import Parameter, Run, RunFailed, resume
 
 adhered_disk = _adhered_disk.adhered_disk
 adhesion_failure = _adhesion_failure.adhesion_failure
 adhesion_pattern = _adhesion_pattern.adhesion_pattern
 plate_compression = _plate_compression.plate_compression
+viscoelastic_compression = _viscoelastic_compression.viscoelastic_compression
 
 REGISTRY = {
     _adhered_disk.NAME: (_adhered_disk.adhered_disk, _adhered_disk.PARAMETERS,
@@ -32,6 +34,10 @@ REGISTRY = {
                               _plate_compression.PARAMETERS,
                               "MODEL.md set-up 4: cell between two plates, quasi-static "
                               "force–compression curve and contact-law fit"),
+    _viscoelastic_compression.NAME: (_viscoelastic_compression.viscoelastic_compression,
+                                     _viscoelastic_compression.PARAMETERS,
+                                     "MODEL.md set-up 6: the sphere of 4 between plates at a "
+                                     "constant velocity, force against compression in time"),
 }
 
 
@@ -62,5 +68,6 @@ def from_dataset(dataset) -> Run:
 
 
 __all__ = ["Run", "RunFailed", "Parameter", "adhered_disk", "adhesion_failure",
-           "adhesion_pattern", "plate_compression", "names", "get", "parameters",
+           "adhesion_pattern", "plate_compression", "viscoelastic_compression", "names", "get",
+           "parameters",
            "from_dataset", "resume"]

@@ -214,7 +214,7 @@ def plate_compression(**parameters) -> Run:
         "cell_volume": lambda s: diagnostics.cell_volume(s.rho, grid, geometry),
     }
     t_end = p["step_duration"] * len(stages)
-    run = Run(NAME, p, model, stepper, state, t_end, True, _postprocess,
+    run = Run(NAME, p, model, stepper, state, t_end, True, postprocess,
               title=f"Plate compression ({p['geometry']}, {p['shape']}), E_N/E_C = "
                     f"{p['stiffness_ratio']:g}, V_N/V_C = {p['nucleus_volume_fraction']:g}",
               diagnostics=series, diagnostic_units=units, stages=stages)
@@ -239,7 +239,11 @@ def _interface_fields(model, rho):
     return _RhoFields(rho, gradient)
 
 
-def _postprocess(run: Run, state, history, elapsed) -> xr.Dataset:
+def postprocess(run: Run, state, history, elapsed, curve: bool = True) -> xr.Dataset:
+    """The plate-compression dataset; with ``curve`` the force–compression
+    curve at the end of each quasi-static step and its contact-law fit
+    (``curve=False``: fields, scalars and time series only, for runs whose
+    plates do not move in steps)."""
     p = run.parameters
     radius = p["cell_radius"]
     axisymmetric = run.model.geometry.axisymmetric
@@ -284,7 +288,7 @@ def _postprocess(run: Run, state, history, elapsed) -> xr.Dataset:
     if not axisymmetric:
         scalars["cylinder_length"] = (length, "µm", "L = 4/3 R_C, the length of the "
                                                     "cylinder with the volume of the sphere")
-    if ends.size:
+    if curve and ends.size:
         # δ/(2R_C), δ = H₀ − H (with tension δ/(2r_C), 2r_C = H₀ the relaxed diameter)
         compression = (start_height - height[ends]) / diameter
         ok = np.array([converged[i] if i < len(converged) else False
