@@ -274,7 +274,7 @@ def _command_sweep(args) -> int:
                                  progress=False if args.no_progress else None)
     except (ValueError, TypeError, FileExistsError) as error:
         raise UsageError(str(error)) from None
-    except OSError as error:  # the scheduler cannot be reached, the disk is full
+    except (OSError, RuntimeError) as error:  # no scheduler, a full disk, every point failed
         print(f"spectralcell: error: {error}", file=sys.stderr)
         return 1
     except KeyboardInterrupt:

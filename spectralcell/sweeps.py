@@ -375,6 +375,9 @@ def sweep(setup, parameters: Mapping[str, Sequence], *, fixed: Mapping | None = 
         finally:
             for thing in closing:
                 thing.close()
+    if not any(result["status"] == "done" for result in outcome.values()):
+        errors = sorted({result.get("error", "") for result in outcome.values()} - {""})
+        raise RuntimeError(f"no point of the sweep in {out} finished: {'; '.join(errors)}")
     dataset = combine(out, snapshots=snapshots)
     from .io import write_netcdf
 

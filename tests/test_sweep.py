@@ -166,6 +166,10 @@ def test_a_point_that_fails_is_recorded_and_the_others_finish(tmp_path, monkeypa
     assert np.isnan(ds.edge_displacement_error.sel(stiffness_ratio=10.0))
     assert np.isfinite(ds.edge_displacement_error.sel(stiffness_ratio=1.0))
     assert json.loads((tmp_path / "sweep.json").read_text())["points"][1]["status"] == "failed"
+    with pytest.raises(RuntimeError, match="no point of the sweep .* finished: RuntimeError: "
+                                           "injected failure"):
+        sc.sweep("adhered-disk", {"stiffness_ratio": [10.0]}, fixed=SMALL,
+                 out=tmp_path / "all-fail", client="sequential")
     monkeypatch.setattr(sc.setups.base.Run, "execute", real)
     done = tmp_path / "stiffness_ratio=1.nc"
     stamp = done.stat().st_mtime_ns
