@@ -177,7 +177,7 @@ def _execute(call, out, png, args) -> int:
     for name in ("edge_displacement_error", "equilibrium_cell_radius",
                  "invagination_depth_top", "invagination_depth_left",
                  "invagination_depth_right", "relaxation_time", "plateau",
-                 "effective_modulus", "fit_r_squared",
+                 "effective_modulus", "fit_r_squared", "force_at_compression_limit",
                  "steps", "wall_time"):
         if name in dataset:
             var = dataset[name]

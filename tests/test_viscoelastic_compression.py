@@ -83,3 +83,30 @@ def test_figure_draws_the_curve_in_time_and_marks_the_limit():
     assert marker.get_ydata()[0] == float(ds.force_at_compression_limit)
     assert fig.axes[0].get_ylabel().endswith("[nN]")
     plot._pyplot().close(fig)
+
+
+def test_stopped_and_resumed_mid_motion_gives_the_same_numbers(tmp_path, monkeypatch):
+    """The plates' motion is re-made from the stage's start on resume."""
+    from spectralcell.stepping import Stepper
+    from spectralcell.streaming import Schedule
+
+    parameters = dict(SMALL, plate_velocity=2.5)
+    reference = sc.setups.viscoelastic_compression(**parameters).execute(progress=False)
+    real, calls = Stepper.step, []
+
+    def step(self, *args, **kwargs):
+        calls.append(1)
+        if len(calls) == 450:
+            raise KeyboardInterrupt
+        return real(self, *args, **kwargs)
+
+    monkeypatch.setattr(Stepper, "step", step)
+    with pytest.raises(KeyboardInterrupt):
+        sc.setups.viscoelastic_compression(**parameters).execute(
+            progress=False, out=tmp_path / "v.nc", checkpoints=Schedule(steps=100))
+    monkeypatch.setattr(Stepper, "step", real)
+    resumed = sc.setups.resume(tmp_path / "v.nc", progress=False)
+    for name in ("u_x", "u_y", "rho", "plate_force", "compression", "plate_position"):
+        np.testing.assert_array_equal(resumed[name].values, reference[name].values)
+    assert float(resumed.force_at_compression_limit) == float(
+        reference.force_at_compression_limit)
