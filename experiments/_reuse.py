@@ -1,9 +1,11 @@
-"""What the experiment scripts share: reusing a stored result (``--reuse``)."""
+"""What the experiment scripts share: running a case, or reusing its stored
+result (``--reuse``)."""
 
 from __future__ import annotations
 
 import json
 import logging
+import time
 
 import xarray as xr
 
@@ -25,3 +27,16 @@ def stored_result(path, setup, parameters: dict, name: str):
             return stored.load()
     logger.info("%s: %s is unfinished or has other parameters, running again", name, path)
     return None
+
+
+def run_or_reuse(path, setup, parameters: dict, name: str, args):
+    """``(dataset, wall seconds)`` of the case: with ``args.reuse`` the
+    finished result stored at ``path`` (wall None), else a new run of
+    ``setup(**parameters)`` streamed to ``path`` (replacing it)."""
+    if args.reuse:
+        stored = stored_result(path, setup, parameters, name)
+        if stored is not None:
+            return stored, None
+    start = time.perf_counter()
+    ds = setup(**parameters).execute(progress=args.progress, out=path, overwrite=True)
+    return ds, time.perf_counter() - start

@@ -32,7 +32,7 @@ import numpy as np
 import xarray as xr
 
 import spectralcell as sc
-from _reuse import stored_result
+from _reuse import run_or_reuse
 from spectralcell import fits
 from spectralcell.plot import _pyplot, field_map
 from spectralcell.setups.adhesion_failure import spot_centers
@@ -47,16 +47,11 @@ def run_case(friction, ratio, args):
     name = f"xi{friction:g}-E{ratio:g}"
     path = args.out / f"adhesion-failure_{name}.nc"
     parameters = {"friction": friction, "stiffness_ratio": ratio, "grid": args.grid}
-    if args.reuse:
-        stored = stored_result(path, sc.setups.adhesion_failure, parameters, name)
-        if stored is not None:
-            return stored
-    start = time.perf_counter()
-    ds = sc.setups.adhesion_failure(**parameters).execute(progress=args.progress, out=path,
-                                                          overwrite=True)
-    logger.info("%s: %d steps, %.0f s, τ_R = %.4g s, plateau %.4g µm, R² %.4f", name,
-                int(ds.steps), time.perf_counter() - start, float(ds.relaxation_time),
-                float(ds.plateau), float(ds.fit_r_squared))
+    ds, wall = run_or_reuse(path, sc.setups.adhesion_failure, parameters, name, args)
+    if wall is not None:
+        logger.info("%s: %d steps, %.0f s, τ_R = %.4g s, plateau %.4g µm, R² %.4f", name,
+                    int(ds.steps), wall, float(ds.relaxation_time), float(ds.plateau),
+                    float(ds.fit_r_squared))
     return ds
 
 

@@ -30,7 +30,7 @@ from pathlib import Path
 import numpy as np
 
 import spectralcell as sc
-from _reuse import stored_result
+from _reuse import run_or_reuse
 from spectralcell.plot import _pyplot, field_map
 
 logger = logging.getLogger("adhesion_pattern")
@@ -48,16 +48,10 @@ def case_name(ratio, shift):
 def run_case(ratio, shift, args):
     path = args.out / f"adhesion-pattern_{case_name(ratio, shift)}.nc"
     parameters = {"stiffness_ratio": ratio, "nucleus_shift": shift, "grid": args.grid}
-    if args.reuse:
-        stored = stored_result(path, sc.setups.adhesion_pattern, parameters, path.stem)
-        if stored is not None:
-            return stored
-    start = time.perf_counter()
-    ds = sc.setups.adhesion_pattern(**parameters).execute(progress=args.progress)
-    sc.write_netcdf(ds, path, overwrite=True)
-    logger.info("%s: %d steps, %.0f s, depths %s", path.stem, int(ds.steps),
-                time.perf_counter() - start,
-                {e: round(float(ds[f"invagination_depth_{e}"]), 3) for e in EDGES})
+    ds, wall = run_or_reuse(path, sc.setups.adhesion_pattern, parameters, path.stem, args)
+    if wall is not None:
+        logger.info("%s: %d steps, %.0f s, depths %s", path.stem, int(ds.steps), wall,
+                    {e: round(float(ds[f"invagination_depth_{e}"]), 3) for e in EDGES})
     return ds
 
 

@@ -27,13 +27,12 @@ from __future__ import annotations
 import argparse
 import json
 import logging
-import time
 from pathlib import Path
 
 import numpy as np
 
 import spectralcell as sc
-from _reuse import stored_result
+from _reuse import run_or_reuse
 from spectralcell import fits
 from spectralcell.plot import _pyplot, field_map
 
@@ -49,16 +48,11 @@ def run_case(geometry, ratio, fraction, args):
     path = args.out / f"plate-compression_{name}.nc"
     parameters = {"geometry": geometry, "stiffness_ratio": ratio,
                   "nucleus_volume_fraction": fraction, "grid": args.grid, **args.set}
-    if args.reuse:
-        stored = stored_result(path, sc.setups.plate_compression, parameters, name)
-        if stored is not None:
-            return stored
-    start = time.perf_counter()
-    ds = sc.setups.plate_compression(**parameters).execute(progress=args.progress, out=path,
-                                                           overwrite=True)
-    logger.info("%s: %d steps, %.0f s, E_eff = %.4g ± %.2g kPa", name, int(ds.steps),
-                time.perf_counter() - start, float(ds.get("effective_modulus", np.nan)),
-                float(ds.get("effective_modulus_error", np.nan)))
+    ds, wall = run_or_reuse(path, sc.setups.plate_compression, parameters, name, args)
+    if wall is not None:
+        logger.info("%s: %d steps, %.0f s, E_eff = %.4g ± %.2g kPa", name, int(ds.steps),
+                    wall, float(ds.get("effective_modulus", np.nan)),
+                    float(ds.get("effective_modulus_error", np.nan)))
     return ds
 
 
