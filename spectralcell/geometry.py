@@ -90,7 +90,17 @@ class Axisymmetric(Geometry):
     axisymmetric = True
 
     def volume_weight(self, grid):
-        return np.pi * np.abs(grid.coordinates[0]) * grid.dx * grid.dy
+        """π|r| Δr Δz per point (the two mirrored halves together give
+        2πr dr dz), with an end correction on the two columns next to the
+        axis: the midpoint rule for ∫₀ r g(r) dr (g even in r) errs by
+        +Δr² g(0)/24 because of the kink of |r| at the axis
+        (Euler–Maclaurin), so those columns carry π Δr²Δz (1/2 − 1/24)
+        instead of π Δr²Δz/2. Integrals of smooth fields are then
+        fourth-order accurate in Δr."""
+        weight = np.pi * np.abs(grid.coordinates[0]) * grid.dx * grid.dy
+        centre = grid.shape[1] // 2
+        weight[:, centre - 1:centre + 1] -= np.pi * grid.dx ** 2 * grid.dy / 24.0
+        return weight
 
     @staticmethod
     def radius(grid) -> np.ndarray:

@@ -31,7 +31,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from . import kernels
+from . import kernels, operators
 from .fft import FFTEngine
 from .forces import ForceTerm, Suppression
 from .geometry import Geometry
@@ -358,12 +358,7 @@ class Model:
         σ_xx + σ_yy = 2(μ + λ) ∇·u + 2 s for the isotropic σ = 2με + λ tr ε 1 + s 1:
         three FFTs (û and ∇·u), cheap enough for a diagnostic of every step.
         """
-        shape = self.grid.shape
-        (lam_c, mu_c), (lam_n, mu_n) = self.lame_cytoplasm, self.lame_nucleus
-        h_rho, h_psi, mu, lam, active = (np.empty(shape) for _ in range(5))
-        kernels.mechanics_coefficients(np.ascontiguousarray(rho), np.ascontiguousarray(psi),
-                                       lam_c, mu_c, lam_n, mu_n, self.cell.nucleus_contraction,
-                                       self.active_stress_scale, h_rho, h_psi, mu, lam, active)
+        mu, lam, active = self._moduli(rho, psi)
         u_hat = self.fft.forward(displacement)
         divergence = self.fft.inverse(1j * self.grid.kx_derivative * u_hat[0]
                                       + 1j * self.grid.ky_derivative * u_hat[1],
@@ -373,3 +368,44 @@ class Model:
             trace = divergence + displacement[0] * self._inverse_r
             return (2.0 * mu + 3.0 * lam) * trace + 3.0 * active
         return 2.0 * (mu + lam) * divergence + 2.0 * active
+
+    def _moduli(self, rho, psi):
+        """μ(x), λ(x) and the active stress s(x) of the phase fields."""
+        shape = self.grid.shape
+        (lam_c, mu_c), (lam_n, mu_n) = self.lame_cytoplasm, self.lame_nucleus
+        h_rho, h_psi, mu, lam, active = (np.empty(shape) for _ in range(5))
+        kernels.mechanics_coefficients(np.ascontiguousarray(rho), np.ascontiguousarray(psi),
+                                       lam_c, mu_c, lam_n, mu_n, self.cell.nucleus_contraction,
+                                       self.active_stress_scale, h_rho, h_psi, mu, lam, active)
+        return mu, lam, active
+
+    def strain_energy_density(self, rho, psi, displacement):
+        """½ σ:ε of the elastic stress σ = C(ρ, ψ):ε (nN/µm in plane stress,
+        kPa = nN/µm² in plane strain and axial symmetry), on the grid.
+
+        2W = 2μ (ε_xx² + ε_yy² + 2ε_xy²) + λ (tr ε)², in axial symmetry with
+        the hoop strain ε_θθ = u_r/r in both sums. The active stress is left
+        out: it is a prescribed load, not stored energy (MODEL.md's
+        confinement set-ups have none, where ½∫Σ:ε dV is this). Outside the
+        cell the moduli vanish, and so does W. Five FFTs.
+        """
+        mu, lam, _ = self._moduli(rho, psi)
+        displacement = np.ascontiguousarray(displacement, dtype=float)
+        u_hat = self.fft.forward(displacement)
+        grid = self.grid
+        strain = self.fft.inverse(operators.symmetric_gradient(u_hat, grid),
+                                  overwrite_input=True)
+        trace = strain[0] + strain[1]
+        squares = strain[0] ** 2 + strain[1] ** 2 + 2.0 * strain[2] ** 2
+        if self.axisymmetric:
+            hoop = displacement[0] * self._inverse_r
+            trace = trace + hoop
+            squares = squares + hoop ** 2
+        return mu * squares + 0.5 * lam * trace ** 2
+
+    def strain_energy(self, rho, psi, displacement) -> float:
+        """E_ε = ½∫σ:ε dV with the geometry's volume element (2πr dr dz in
+        axial symmetry): nN·µm (fJ) in axial symmetry and plane stress, nN·µm
+        per µm of length in plane strain. See :meth:`strain_energy_density`."""
+        return self.geometry.integrate(self.strain_energy_density(rho, psi, displacement),
+                                       self.grid)
