@@ -334,3 +334,110 @@ class CorticalTension(ForceTerm):
 
     def to_attrs(self):
         return {"surface_tension": self.tension}
+
+
+class Suction(ForceTerm):
+    """The suction of a micropipette, F_p = ΔP p(x) ∇h(ρ)/f(h(ρ)) (MODEL.md).
+
+    ΔP = P1 − P0 is the pressure in the lumen relative to the medium outside
+    (< 0 for suction). ∇h(ρ) points into the cell, so with ΔP < 0 the force
+    points out of the cell wherever its surface lies in the lumen (p = 1):
+    the fluid's traction −ΔP n on the surface (n the outward normal) that
+    draws the cell into the pipette. Integrated over a cap that fills the
+    mouth it is |ΔP| π R_p² along the pipette's axis. Explicit (u-independent).
+
+    Parameters
+    ----------
+    lumen : ndarray
+        p(x) on the grid, in [0, 1] (:func:`spectralcell.shapes.pipette_lumen`).
+    pressure : float
+        ΔP, kPa (= nN/µm²); 0 switches the force off. :class:`~spectralcell.
+        protocols.SetPressure` sets it when a stage begins.
+    saturation : float
+        ϵ of f(q), µm².
+    """
+
+    name = "suction"
+
+    def __init__(self, lumen, pressure=0.0, saturation=0.0025):
+        lumen = np.asarray(lumen, dtype=float)
+        if not np.all(np.isfinite(lumen)) or lumen.min() < -1e-12 or lumen.max() > 1 + 1e-12:
+            raise ValueError("lumen field must be finite and in [0, 1] everywhere")
+        self.lumen = lumen
+        self.pressure = check_number("pressure", pressure, "kPa")
+        self.saturation = check_number("saturation", saturation, "µm²", 0.0)
+
+    def set_pressure(self, pressure):
+        """Set ΔP (kPa; < 0: suction)."""
+        self.pressure = check_number("pressure", pressure, "kPa")
+
+    def force(self, fields):
+        if self.pressure == 0.0:
+            return None
+        return (self.pressure * self.lumen) * interface_direction(fields, self.saturation)
+
+    def total(self, fields, volume_weight):
+        """∫F_p dV, components (x, y) (nN in axial symmetry: (r, z), of which
+        the r component vanishes by symmetry)."""
+        force = self.force(fields)
+        if force is None:
+            return np.zeros(2)
+        return np.array([np.sum(force[0] * volume_weight), np.sum(force[1] * volume_weight)])
+
+    def to_attrs(self):
+        return {"pressure": self.pressure}
+
+
+class BeadAdhesion(ForceTerm):
+    """Adhesion of the cell to a rigid bead φ_b(x): a restoring spring
+    F_adh = −K(x) u localised where the two interfaces overlap (MODEL.md),
+
+        K(x) = Y_b · max(−∇φ_b · ∇h(ρ), 0) ≥ 0.
+
+    Sign: ∇φ_b points into the bead and ∇h(ρ) into the cell, so where the
+    cell rests on the bead the two are antiparallel and −∇φ_b·∇h(ρ) > 0;
+    the clip at 0 drops the (non-contact) places where they would be
+    parallel, so that K ≥ 0 everywhere: the force −K u opposes the
+    displacement (it resists motion of the contact) and the implicit
+    operator (mass + K − ∇·C:∇) stays symmetric positive definite.
+
+    Units: Y_b in nN/µm² (MODEL.md's phase-field form), each gradient in
+    1/µm, so K is in nN/µm⁴ and K u in nN/µm³, the force density of axial
+    symmetry and plane strain. Its integral ∫K dV across a flat contact of
+    area A is about Y_b A times the overlap ∫(−φ_b'h') ds of the two
+    profiles (1/µm).
+
+    Parameters
+    ----------
+    bead : ndarray
+        φ_b on the grid, in [0, 1].
+    adhesion : float
+        Y_b, nN/µm² (≥ 0).
+    description : dict, optional
+        Saved with the results.
+    """
+
+    name = "bead_adhesion"
+
+    def __init__(self, bead, adhesion, grid, description=None):
+        bead = np.asarray(bead, dtype=float)
+        if not np.all(np.isfinite(bead)) or bead.min() < -1e-12 or bead.max() > 1 + 1e-12:
+            raise ValueError("bead field must be finite and in [0, 1] everywhere")
+        self.bead = bead
+        self.adhesion = check_number("bead_adhesion", adhesion, "nN/µm²", 0.0)
+        bead_hat = np.fft.rfft2(bead)
+        self.grad_bead = np.stack([np.fft.irfft2(1j * grid.kx_derivative * bead_hat, bead.shape),
+                                   np.fft.irfft2(1j * grid.ky_derivative * bead_hat, bead.shape)])
+        self.description = dict(description or {})
+
+    def stiffness(self, fields):
+        if self.adhesion == 0.0:
+            return None
+        rho = fields.rho
+        dh = 6.0 * rho * (1.0 - rho)
+        overlap = -(self.grad_bead[0] * fields.grad_rho[0]
+                    + self.grad_bead[1] * fields.grad_rho[1]) * dh
+        return self.adhesion * np.maximum(overlap, 0.0)
+
+    def to_attrs(self):
+        return {"bead_adhesion": self.adhesion, **self.description}

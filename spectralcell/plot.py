@@ -752,12 +752,88 @@ def overview_figure(ds):
     return fig
 
 
+def _stage_end_snapshots(ds):
+    """``[(stage name, snapshot index)]`` of the snapshots at the end of each
+    protocol stage (a snapshot whose time is the stage's last record)."""
+    if "snapshot_time" not in ds.variables or "stage" not in ds or not ds.sizes.get("time", 0):
+        return []
+    names = [n.strip() for n in str(ds["stage"].attrs.get("stage_names", "")).split(";")
+             if n.strip()]
+    times, stage = ds["time"].values, ds["stage"].values
+    shots = np.asarray(ds["snapshot_time"].values, dtype=float)
+    out = []
+    for index in range(int(np.nanmax(stage)) + 1):
+        records = np.nonzero(stage == index)[0]
+        if not records.size or not shots.size:
+            continue
+        end = times[records[-1]]
+        nearest = int(np.argmin(np.abs(shots - end)))
+        if abs(shots[nearest] - end) <= 1e-9 * max(1.0, abs(end)):
+            out.append((names[index] if index < len(names) else f"stage {index}", nearest))
+    return out
+
+
+def micropipette_figure(ds):
+    """Micropipette aspiration: ρ on the physical half-plane r ≥ 0 at the
+    end, the pipette's walls (grey), the ρ = ½ contours at the end of each
+    stage (before the suction, during it, at equilibrium), and the
+    aspiration length L_p against time."""
+    plt = _pyplot()
+    from matplotlib.patches import Rectangle
+
+    p = _parameters(ds)["setup"]
+    fig, axes = plt.subplots(1, 2, figsize=(12, 5.2), constrained_layout=True)
+    ax = axes[0]
+    r, z = ds["r"].values, ds["z"].values
+    mesh = ax.pcolormesh(r, z, ds["rho"].values, shading="auto", cmap="Greys", vmin=0, vmax=1,
+                         alpha=0.35)
+    fig.colorbar(mesh, ax=ax, label=label(ds["rho"], width=40))
+    radius, mouth = float(ds["pipette_radius"]), float(ds["mouth_height"])
+    top = float(ds["pipette_top_height"])
+    ax.add_patch(Rectangle((radius, mouth), p.get("wall_thickness", 2.5), top - mouth,
+                           color="0.45", zorder=3, label="pipette wall"))
+    colours = iter(("tab:blue", "tab:orange", "tab:green", "tab:red", "tab:purple"))
+    for name, index in _stage_end_snapshots(ds):
+        rho = ds["rho_snapshot"].isel(snapshot=index).values
+        colour = next(colours, "k")
+        ax.contour(r, z, rho, levels=[0.5], colors=[colour], linewidths=1.3)
+        ax.plot([], [], color=colour, label=f"ρ = ½, end of {name} (t = "
+                                            f"{float(ds['snapshot_time'][index]):.3g} s)")
+    if "psi" in ds and np.nanmax(ds["psi"].values) > 0.5:
+        ax.contour(r, z, ds["psi"].values, levels=[0.5], colors="k", linewidths=0.8,
+                   linestyles="--")
+    cell = p.get("cell_radius", 15.0)
+    center = float(ds["cell_center"]) if "cell_center" in ds else 0.0
+    ax.set_xlim(0, 1.3 * cell)
+    ax.set_ylim(max(float(z.min()), center - 1.3 * cell), top)
+    ax.set_aspect("equal")
+    ax.set_xlabel(label(ds["r"]))
+    ax.set_ylabel(label(ds["z"]))
+    ax.legend(fontsize=7, loc="lower right")
+    ax.set_title(f"R_p = {radius:.3g} µm, mouth at z_m = {mouth:.3g} µm; dashed: ψ = ½ at "
+                 "the end", fontsize=9)
+    time_series(ds, "aspiration_length", ax=axes[1])
+    stage = ds["stage"].values
+    for index in range(1, int(np.nanmax(stage)) + 1 if stage.size else 0):
+        starts = np.nonzero(stage == index)[0]
+        if starts.size:
+            axes[1].axvline(float(ds["time"][starts[0]]), color="0.6", lw=0.8, ls=":")
+    increase = float(ds["aspiration_length_increase"])
+    modulus = float(ds["effective_modulus"])
+    axes[1].set_title(f"ΔL_p = {increase:.4g} µm, Theret E_eff = {modulus:.4g} kPa (ζ = "
+                      f"{p.get('wall_factor', 2.1):g}); calibrated ζ = "
+                      f"{float(ds['calibrated_wall_factor']):.4g}", fontsize=9)
+    fig.suptitle(ds.attrs.get("title", ""))
+    return fig
+
+
 #: the standard figure of each set-up's result, by registry name
 FIGURES = {"adhered-disk": adhered_disk_figure,
            "adhesion-pattern": adhesion_pattern_figure,
            "adhesion-failure": adhesion_failure_figure,
            "plate-compression": plate_compression_figure,
-           "viscoelastic-compression": viscoelastic_compression_figure}
+           "viscoelastic-compression": viscoelastic_compression_figure,
+           "micropipette": micropipette_figure}
 
 
 def figure(ds):

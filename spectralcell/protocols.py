@@ -156,3 +156,26 @@ class Stage:
         return {"name": self.name, "duration": float(self.duration),
                 "until_equilibrium": bool(self.until_equilibrium),
                 "changes": [c.to_attrs() for c in self.changes]}
+
+
+class SetPressure(ModelChange):
+    """Set the suction pressure ΔP of the model's one
+    :class:`~spectralcell.forces.Suction` term to ``pressure`` (kPa; < 0:
+    suction, 0: off). Idempotent: a resumed run sets it again."""
+
+    name = "set_pressure"
+
+    def __init__(self, pressure):
+        self.pressure = check_number("pressure", pressure, "kPa")
+
+    def apply(self, model, time=0.0):
+        from .forces import Suction
+
+        terms = [f for f in model.forces if isinstance(f, Suction)]
+        if len(terms) != 1:
+            raise ValueError(f"SetPressure needs a model with exactly one Suction term, "
+                             f"found {len(terms)}")
+        terms[0].set_pressure(self.pressure)
+
+    def to_attrs(self):
+        return {"change": self.name, "pressure": self.pressure}

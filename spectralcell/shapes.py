@@ -100,3 +100,65 @@ def rectangle_vertices(width, height, center=(0.0, 0.0)):
     hw, hh = width / 2, height / 2
     return np.array([(x0 - hw, y0 - hh), (x0 + hw, y0 - hh), (x0 + hw, y0 + hh),
                      (x0 - hw, y0 + hh)])
+
+
+def box_signed_distance(coordinate_x, coordinate_y, x_range, y_range):
+    """Signed distance to the axis-aligned rectangle ``x_range`` × ``y_range``
+    (each ``(low, high)``, µm), positive inside; exact (rounded outside the
+    corners, the distance to the nearest edge inside)."""
+    (x0, x1), (y0, y1) = x_range, y_range
+    cx, cy = 0.5 * (x0 + x1), 0.5 * (y0 + y1)
+    qx = np.abs(coordinate_x - cx) - 0.5 * (x1 - x0)
+    qy = np.abs(coordinate_y - cy) - 0.5 * (y1 - y0)
+    outside = np.hypot(np.maximum(qx, 0.0), np.maximum(qy, 0.0))
+    inside = np.minimum(np.maximum(qx, qy), 0.0)
+    return -(outside + inside)
+
+
+def _check_pipette(grid, inner_radius, mouth_height, top_height, wall_thickness=None):
+    if not inner_radius > 0:
+        raise ValueError(f"inner_radius = {inner_radius} µm must be > 0")
+    if wall_thickness is not None and not wall_thickness > 0:
+        raise ValueError(f"wall_thickness = {wall_thickness} µm must be > 0")
+    if not mouth_height < top_height:
+        raise ValueError(f"the pipette's mouth_height = {mouth_height} µm must lie below its "
+                         f"top_height = {top_height} µm")
+    outer = inner_radius + (wall_thickness or 0.0)
+    if outer >= grid.lengths[1] / 2 or top_height >= grid.lengths[0] / 2 \
+            or mouth_height <= -grid.lengths[0] / 2:
+        raise ValueError(f"the pipette (radius {outer:g} µm, z from {mouth_height:g} to "
+                         f"{top_height:g} µm) does not fit the domain "
+                         f"{grid.lengths[1]:g} × {grid.lengths[0]:g} µm (|r| < "
+                         f"{grid.lengths[1] / 2:g}, |z| < {grid.lengths[0] / 2:g} µm)")
+
+
+def pipette_walls(grid, inner_radius, wall_thickness, mouth_height, top_height, width):
+    """The wall of a micropipette along the z axis of the mirrored (r, z)
+    grid of axial symmetry (first axis r, second z): 1 in the tube
+    ``inner_radius`` ≤ |r| ≤ ``inner_radius + wall_thickness``,
+    ``mouth_height`` ≤ z ≤ ``top_height`` (µm), with tanh edges of width
+    ``width`` (µm), 0 elsewhere (the lumen and the open end included).
+
+    Notes
+    -----
+    ½[1 + tanh(s/w)] with s the exact signed distance to the wall's
+    rectangular cross-section in the (|r|, z) half-plane (so the field is
+    even in r, as scalars on the mirrored grid must be).
+    """
+    _check_pipette(grid, inner_radius, mouth_height, top_height, wall_thickness)
+    rr, zz = grid.coordinates
+    signed = box_signed_distance(np.abs(rr), zz, (inner_radius, inner_radius + wall_thickness),
+                                 (mouth_height, top_height))
+    return tanh_profile(signed, width)
+
+
+def pipette_lumen(grid, inner_radius, mouth_height, top_height, width):
+    """The lumen of the micropipette of :func:`pipette_walls`, p(x) of
+    MODEL.md: 1 for |r| < ``inner_radius`` and ``mouth_height`` < z <
+    ``top_height`` (µm), tanh edges of width ``width`` (µm): ½ on the
+    mouth's plane and on the walls' inner face."""
+    _check_pipette(grid, inner_radius, mouth_height, top_height)
+    rr, zz = grid.coordinates
+    signed = box_signed_distance(np.abs(rr), zz, (-inner_radius, inner_radius),
+                                 (mouth_height, top_height))
+    return tanh_profile(signed, width)

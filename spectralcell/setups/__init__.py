@@ -10,6 +10,7 @@ from __future__ import annotations
 from . import adhered_disk as _adhered_disk
 from . import adhesion_failure as _adhesion_failure
 from . import adhesion_pattern as _adhesion_pattern
+from . import micropipette as _micropipette
 from . import plate_compression as _plate_compression
 from . import viscoelastic_compression as _viscoelastic_compression
 from .base import Parameter, Run, RunFailed, resume
@@ -17,6 +18,7 @@ from .base import Parameter, Run, RunFailed, resume
 adhered_disk = _adhered_disk.adhered_disk
 adhesion_failure = _adhesion_failure.adhesion_failure
 adhesion_pattern = _adhesion_pattern.adhesion_pattern
+micropipette = _micropipette.micropipette
 plate_compression = _plate_compression.plate_compression
 viscoelastic_compression = _viscoelastic_compression.viscoelastic_compression
 
@@ -38,6 +40,9 @@ REGISTRY = {
                                      _viscoelastic_compression.PARAMETERS,
                                      "MODEL.md set-up 6: the sphere of 4 between plates at a "
                                      "constant velocity, force against compression in time"),
+    _micropipette.NAME: (_micropipette.micropipette, _micropipette.PARAMETERS,
+                         "MODEL.md set-up 7: micropipette aspiration of a sphere held by a "
+                         "bead; aspiration length and Theret's modulus"),
 }
 
 
@@ -68,6 +73,6 @@ def from_dataset(dataset) -> Run:
 
 
 __all__ = ["Run", "RunFailed", "Parameter", "adhered_disk", "adhesion_failure",
-           "adhesion_pattern", "plate_compression", "viscoelastic_compression", "names", "get",
-           "parameters",
+           "adhesion_pattern", "plate_compression", "viscoelastic_compression", "micropipette",
+           "names", "get", "parameters",
            "from_dataset", "resume"]

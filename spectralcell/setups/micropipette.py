@@ -1,0 +1,355 @@
+"""Set-up 7 of MODEL.md: micropipette aspiration of a cell with a nucleus.
+
+Axial symmetry only: the grid's first axis is r (mirrored), the second z;
+the pipette's axis is the z axis. A sphere (R_C = 15 µm) with a concentric
+nucleus (R_N = R_C (V_N/V_C)^(1/3) = 7.5 µm at V_N/V_C = 0.125) sits at the
+centre of the domain. The pipette is a rigid tube of inner radius R_p =
+``pipette_radius_ratio`` · R_N (2/3 R_N = 5 µm) and wall thickness
+``wall_thickness`` along +z, acting through the excluded-volume force of an
+:class:`~spectralcell.forces.Obstacle` (α = 6 kPa, as the plates of set-up
+4). Its mouth face lies at z_m = sqrt(R_C² − R_p²): it touches the sphere at
+the inner rim, so the cell's cap protrudes R_C − z_m into the lumen before
+any suction. The opposite pole adheres to a rigid bead (radius
+``bead_radius``, overlapping the cell by one interface width) through the
+spring :class:`~spectralcell.forces.BeadAdhesion` (Y_b = 5 nN/µm²). The
+lumen p(x) (|r| < R_p, z_m < z < top of the tube) carries the suction
+:class:`~spectralcell.forces.Suction` F_p = ΔP p ∇h(ρ)/f(h(ρ)).
+
+Protocol: ``relax`` (against the walls, ΔP = 0, to equilibrium), then
+``aspirate`` (:class:`~spectralcell.protocols.SetPressure` to ΔP =
+−``pressure_ratio`` · E_C, for ``during_time`` s: the "during" snapshot) and
+``aspirate to equilibrium`` (the same pressure, to equilibrium or for
+``aspirate_duration`` s). The equilibrium test divides the force residual
+by the driving force, which in the aspiration stages is the suction (plus
+the walls' reaction): the stage ends when the imbalance is
+``equilibrium_tolerance`` of the suction.
+
+Measurement: the aspiration length L_p is the height of the tip of the ρ =
+½ contour on the axis above the mouth, L_p = z_tip − z_m, with z_tip the
+highest z where the column profile (the mean of the two columns at r = ±Δr/2,
+second-order accurate on the axis) falls through ½, interpolated linearly in
+artanh(2ρ − 1) (exact for a tanh interface: see :func:`aspiration_length`).
+ΔL_p = L_p(end of aspiration) − L_p(end of relax). Theret's law for a
+half-space (Theret, Levesque, Sato, Nerem & Wheeler, J. Biomech. Eng. 110,
+190–199, 1988) gives E = (3ζ/2π) |ΔP| R_p / L_p with the wall factor ζ ≈
+2.0–2.1; ``effective_modulus`` applies it with ΔL_p and ζ = ``wall_factor``.
+The wall factor for this finite cell has no closed form; the
+``calibrated_wall_factor`` ζ_cal = 2π E_C ΔL_p / (3 |ΔP| R_p) is the ζ for
+which Theret's law returns E_C: for a homogeneous cell (E_N = E_C) it is the
+calibration MODEL.md asks for, and E_eff(E_N/E_C) = (3ζ_cal/2π) |ΔP| R_p /
+ΔL_p with that ζ_cal is the calibrated effective modulus.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import xarray as xr
+
+from .. import diagnostics, io, shapes
+from ..forces import BeadAdhesion, Obstacle, Suction
+from ..geometry import make_geometry
+from ..grid import Grid
+from ..model import Model
+from ..protocols import SetPressure, Stage
+from ..stepping import Stepper
+from .base import (Parameter, Run, cell_from, check_interface_width, complete_dataset,
+                   numerics_from, numerics_parameters, resolve_parameters)
+
+NAME = "micropipette"
+
+#: MODEL.md's diffusion of the obstacle field (sets the width of the static
+#: fields' edges: walls, lumen, bead)
+OBSTACLE_DIFFUSION = 0.625
+
+PARAMETERS = {p.name: p for p in (
+    Parameter("stiffness_ratio", 1.0, "1", 0.0, None, low_open=True, doc="E_N/E_C"),
+    Parameter("nucleus_volume_fraction", 0.125, "1", 0.0, 1.0, low_open=True,
+              high_open=True, doc="V_N/V_C: R_N = R_C (V_N/V_C)^(1/3) (MODEL.md: 0.125, 0.3)"),
+    Parameter("pipette_radius_ratio", 2.0 / 3.0, "1", 0.0, 2.0, low_open=True,
+              doc="R_p/R_N, the pipette's inner radius (MODEL.md: 2/3, variant 1)"),
+    Parameter("pressure_ratio", 0.5, "1", 0.0, 2.0,
+              doc="|ΔP|/E_C of the suction, ΔP = −pressure_ratio·E_C (MODEL.md: 0.5, 0.75, 1)"),
+    Parameter("bead_adhesion", 5.0, "nN/µm²", 0.0, None, doc="Y_b of the bead's spring"),
+    Parameter("wall_factor", 2.1, "1", 0.0, None, low_open=True,
+              doc="ζ of Theret's E = (3ζ/2π)|ΔP|R_p/ΔL_p"),
+    Parameter("cytoplasm_modulus", 1.0, "kPa", 0.0, None, low_open=True, doc="E_C"),
+    Parameter("poisson_ratio", 0.48, "1", -1.0, 0.5, low_open=True, high_open=True,
+              doc="ν_C = ν_N"),
+    Parameter("friction", 0.004, "nN·s/µm⁴", 0.0, None, low_open=True, doc="ξ"),
+    Parameter("suppression", 0.014, "nN·s/µm⁴", 0.0, None, doc="γ"),
+    Parameter("excluded_volume", 6.0, "kPa", 0.0, None, low_open=True,
+              doc="α of the walls' excluded-volume force"),
+    Parameter("cell_radius", 15.0, "µm", 0.0, None, low_open=True, doc="R_C"),
+    Parameter("wall_thickness", 2.5, "µm", 0.0, None, low_open=True,
+              doc="thickness of the pipette's wall"),
+    Parameter("bead_radius", 4.0, "µm", 0.0, None, low_open=True,
+              doc="radius of the bead at the bottom pole"),
+    Parameter("domain_size", 64.0, "µm", 0.0, None, low_open=True,
+              doc="side of the domain (r from −L/2 to L/2 mirrored, z from −L/2 to L/2)"),
+    Parameter("grid", 256, "1", 16, 8192, integer=True, doc="grid points per side"),
+    Parameter("interface_width", 0.5, "µm", 0.0, None, low_open=True, doc="w"),
+    Parameter("dt", 0.01, "s", 0.0, 10.0, low_open=True,
+              doc="largest time step (adaptive steps are shorter in fast transients)"),
+    Parameter("relax_duration", 20.0, "s", 0.0, None, low_open=True,
+              doc="longest time of the relaxation against the walls (ends at equilibrium)"),
+    Parameter("during_time", 0.05, "s", 0.0, None,
+              doc="time after the suction starts of the 'during' snapshot (0: none)"),
+    Parameter("aspirate_duration", 20.0, "s", 0.0, None, low_open=True,
+              doc="longest time of the aspiration (ends at equilibrium)"),
+    *numerics_parameters(1e-3, "relative force residual that ends the relax and the "
+                               "aspiration", error_tolerance=3e-5),
+)}
+
+DIAGNOSTIC_UNITS = {
+    "aspiration_length": ("µm", "aspiration length L_p: height of the tip of the ρ = ½ "
+                                "contour on the axis above the pipette's mouth z_m"),
+    "suction_force": ("nN", "axial force of the suction on the cell ∫F_p,z dV"),
+    "wall_force": ("nN", "axial force of the cell on the pipette's walls, −∫F_excl,z dV "
+                         "(positive: along +z, into the pipette)"),
+    "mean_displacement": ("µm", "cell-averaged displacement ⟨|u|⟩"),
+    "cell_volume": ("µm³", "cell volume ∫ρ dV"),
+    "stage": ("1", "protocol stage: 0 relax, 1 aspirate (until the 'during' snapshot), 2 "
+                   "aspirate to equilibrium (without the 'during' snapshot: 1 aspirate)"),
+}
+
+
+def micropipette(**parameters) -> Run:
+    """Build the micropipette-aspiration run (MODEL.md set-up 7).
+
+    Parameters
+    ----------
+    **parameters
+        Any of ``PARAMETERS`` (``spectralcell list micropipette``):
+        ``stiffness_ratio`` (E_N/E_C), ``nucleus_volume_fraction``,
+        ``pipette_radius_ratio`` (R_p/R_N), ``pressure_ratio`` (|ΔP|/E_C),
+        ``bead_adhesion`` (Y_b, nN/µm²), ``wall_factor`` (ζ), ``grid``, ...
+
+    Raises
+    ------
+    ValueError
+        For unknown names or out-of-range values, an interface width under
+        two grid spacings, a nucleus that does not lie inside the cell, a
+        pipette wider than the cell, or a cell, pipette and bead that do not
+        fit the domain.
+    """
+    p = resolve_parameters(NAME, PARAMETERS, parameters)
+    length, radius, width = p["domain_size"], p["cell_radius"], p["interface_width"]
+    grid = Grid.square(p["grid"], length)
+    check_interface_width(width, grid, p["grid"], length)
+    nucleus_radius = radius * p["nucleus_volume_fraction"] ** (1.0 / 3.0)
+    if radius - nucleus_radius < 2 * width:
+        raise ValueError(
+            f"nucleus_volume_fraction = {p['nucleus_volume_fraction']}: the nucleus "
+            f"(R_N = {nucleus_radius:.4g} µm) must lie inside the cell (cell_radius = "
+            f"{radius} µm) by 2 interface_width = {2 * width:g} µm")
+    pipette_radius = p["pipette_radius_ratio"] * nucleus_radius
+    if pipette_radius > radius - 2 * width:
+        raise ValueError(
+            f"pipette_radius_ratio = {p['pipette_radius_ratio']}: R_p = {pipette_radius:.4g} "
+            f"µm must be at most cell_radius − 2 interface_width = {radius - 2 * width:.4g} "
+            f"µm (pipette_radius_ratio <= {(radius - 2 * width) / nucleus_radius:.4g})")
+    if pipette_radius < 2 * width:
+        raise ValueError(
+            f"pipette_radius_ratio = {p['pipette_radius_ratio']}: R_p = {pipette_radius:.4g} "
+            f"µm must be at least 2 interface_width = {2 * width:g} µm "
+            f"(pipette_radius_ratio >= {2 * width / nucleus_radius:.4g})")
+    edge = shapes.edge_width(width, OBSTACLE_DIFFUSION, 1.25)
+    if p["wall_thickness"] < 3 * edge:
+        raise ValueError(f"wall_thickness = {p['wall_thickness']} µm must be at least 3 edge "
+                         f"widths of the wall (3 w sqrt(D_o/D_ρ) = {3 * edge:.3g} µm)")
+    # the layout along z, from the bead's bottom to the tube's open top, is
+    # centred in the domain: the periodic boundary lies in the middle of the
+    # gap of 2 margins between the tube's top and the bead's (periodic) image
+    margin = 3 * width + 0.5
+    bead_bottom_local = -(radius + 2 * p["bead_radius"] - width)
+    top_local = bead_bottom_local + length - 2 * margin
+    center = -0.5 * (top_local + bead_bottom_local)   # the cell's centre on the axis
+    mouth = center + math.sqrt(radius ** 2 - pipette_radius ** 2)
+    top = center + top_local
+    bead_center = center - (radius + p["bead_radius"] - width)
+    outer = pipette_radius + p["wall_thickness"]
+    problems = []
+    if top - mouth < 2 * pipette_radius:
+        problems.append(f"the tube (from the mouth at z_m = {mouth:.4g} µm to its top at "
+                        f"{top:.4g} µm, {2 * margin:g} µm below the bead's periodic image) must "
+                        f"be at least 2 R_p = {2 * pipette_radius:.4g} µm long")
+    if max(radius, outer) + margin > length / 2:
+        problems.append(f"the cell (R_C = {radius} µm) and the wall (outer radius "
+                        f"{outer:.4g} µm) must end {margin:g} µm (3 interface_width + 0.5 µm) "
+                        f"inside r = {length / 2:g} µm")
+    if problems:
+        raise ValueError(f"domain_size = {length} µm is too small for cell_radius = {radius} "
+                         f"µm, bead_radius = {p['bead_radius']} µm and wall_thickness = "
+                         f"{p['wall_thickness']} µm: " + "; ".join(problems))
+    if p["during_time"] >= p["aspirate_duration"] and p["during_time"] > 0:
+        raise ValueError(f"during_time = {p['during_time']} s must be below aspirate_duration "
+                         f"= {p['aspirate_duration']} s (or 0: no 'during' snapshot)")
+
+    cell = cell_from({**p, "active_stress": 0.0}, thickness=1.0)
+    numerics = numerics_from(p)
+    geometry = make_geometry("axisymmetric")
+    walls = Obstacle(shapes.pipette_walls(grid, pipette_radius, p["wall_thickness"], mouth,
+                                          top, edge),
+                     p["excluded_volume"], cell.saturation,
+                     description={"pipette_radius": pipette_radius, "mouth_height": mouth,
+                                  "top_height": top, "wall_thickness": p["wall_thickness"]})
+    suction = Suction(shapes.pipette_lumen(grid, pipette_radius, mouth, top, edge), 0.0,
+                      cell.saturation)
+    bead = BeadAdhesion(shapes.disk(grid, p["bead_radius"], edge, center=(0.0, bead_center)),
+                        p["bead_adhesion"], grid,
+                        description={"bead_radius": p["bead_radius"],
+                                     "bead_center": bead_center})
+    model = Model(grid, cell, geometry, [walls, suction, bead], numerics)
+    stepper = Stepper(model, numerics)
+    rho = shapes.disk(grid, radius, width, center=(0.0, center))
+    state = stepper.initial_state(rho, shapes.disk(grid, nucleus_radius, width,
+                                                   center=(0.0, center)))
+
+    pressure = -p["pressure_ratio"] * p["cytoplasm_modulus"]
+    stages = [Stage("relax", p["relax_duration"], True)]
+    if p["during_time"] > 0:
+        stages += [Stage("aspirate", p["during_time"], False, (SetPressure(pressure),)),
+                   Stage("aspirate to equilibrium", p["aspirate_duration"] - p["during_time"],
+                         True)]
+    else:
+        stages.append(Stage("aspirate", p["aspirate_duration"], True, (SetPressure(pressure),)))
+
+    weight = geometry.volume_weight(grid)
+    column = grid.shape[1] // 2
+
+    def interface(s):
+        return _interface_fields(model, s.rho)
+
+    series = {
+        "aspiration_length": lambda s: aspiration_length(s.rho, grid, mouth, column),
+        "suction_force": lambda s: float(suction.total(interface(s), weight)[1]),
+        "wall_force": lambda s: float(walls.reaction(interface(s), weight)[1]),
+        "mean_displacement": lambda s: diagnostics.mean_displacement(s.rho, s.displacement,
+                                                                     grid, geometry),
+        "cell_volume": lambda s: diagnostics.cell_volume(s.rho, grid, geometry),
+    }
+    t_end = sum(stage.duration for stage in stages)
+    run = Run(NAME, p, model, stepper, state, t_end, True, postprocess,
+              title=f"Micropipette aspiration, |ΔP|/E_C = {p['pressure_ratio']:g}, E_N/E_C = "
+                    f"{p['stiffness_ratio']:g}, V_N/V_C = {p['nucleus_volume_fraction']:g}, "
+                    f"R_p/R_N = {p['pipette_radius_ratio']:.3g}",
+              diagnostics=series, diagnostic_units=dict(DIAGNOSTIC_UNITS), stages=tuple(stages))
+    run.pipette = {"pipette_radius": pipette_radius, "mouth_height": mouth, "top_height": top,
+                   "wall_thickness": p["wall_thickness"], "bead_center": bead_center,
+                   "cell_center": center,
+                   "pressure": pressure}
+    return run
+
+
+def aspiration_length(rho, grid, mouth_height, column=None):
+    """L_p = z_tip − z_m (µm): z_tip the highest z where the profile of ρ on
+    the axis (the mean of the two columns at r = ±Δr/2) falls through ½;
+    NaN if it never does.
+
+    Notes
+    -----
+    The crossing is interpolated linearly in q = artanh(2ρ − 1) between the
+    two grid points that bracket it: across a relaxed interface ρ =
+    ½[1 + tanh(s/w)], so q = s/w is linear in z and the interpolation is
+    exact for it, where linear interpolation of ρ itself errs by up to
+    ~Δz²/w² of Δz, depending on where the tip lies between grid points (a
+    bias as large as the ΔL_p of a small suction).
+    """
+    j = grid.shape[1] // 2 if column is None else column
+    profile = 0.5 * (rho[:, j - 1] + rho[:, j])
+    return tip_height(grid.y, profile) - mouth_height
+
+
+def tip_height(coordinate, profile, level=0.5):
+    """Highest position where ``profile`` falls through ``level`` (µm), by
+    linear interpolation of artanh(2ρ − 1) between the bracketing points
+    (see :func:`aspiration_length`); NaN if it never falls through it."""
+    values = np.asarray(profile, dtype=float)
+    above = values >= level
+    falling = np.nonzero(above[:-1] & ~above[1:])[0]
+    if falling.size == 0:
+        return float("nan")
+    i = falling[-1]
+    low, high = 1e-12, 1.0 - 1e-12
+    q0, q1, q_level = (np.arctanh(2.0 * np.clip(v, low, high) - 1.0)
+                       for v in (values[i], values[i + 1], level))
+    t = (q0 - q_level) / (q0 - q1)
+    return float(coordinate[i] + t * (coordinate[i + 1] - coordinate[i]))
+
+
+class _RhoFields:
+    """What the walls' and the suction's forces need of the phase fields."""
+
+    def __init__(self, rho, grad_rho):
+        self.rho, self.grad_rho = rho, grad_rho
+
+
+def _interface_fields(model, rho):
+    """ρ and its spectral gradient (3 FFTs)."""
+    grid = model.grid
+    rho_hat = model.fft.forward(np.ascontiguousarray(rho))
+    gradient = np.stack([model.fft.inverse(1j * grid.kx_derivative * rho_hat),
+                         model.fft.inverse(1j * grid.ky_derivative * rho_hat)])
+    return _RhoFields(rho, gradient)
+
+
+def postprocess(run: Run, state, history, elapsed) -> xr.Dataset:
+    """The micropipette dataset: fields, the time series (L_p, forces,
+    stage), and the scalars of the aspiration (L_p before and after, ΔL_p,
+    Theret's E_eff with ζ = ``wall_factor``, the calibrated ζ)."""
+    p = run.parameters
+    geometry = run.pipette
+    ds = io.field_dataset(state, run.model)
+    time = np.asarray(history.time, dtype=float)
+    ds = ds.assign_coords(time=("time", time, {"units": "s", "long_name": "time"}))
+    stage = np.asarray(history.diagnostics.get("stage", []), dtype=float)
+    length = np.asarray(history.diagnostics.get("aspiration_length", []), dtype=float)
+    relaxed = np.nonzero(stage == 0)[0]
+    aspirated = np.nonzero(stage == len(run.stage_list()) - 1)[0]
+    initial = float(length[relaxed[-1]]) if relaxed.size else float("nan")
+    final = float(length[aspirated[-1]]) if aspirated.size else float("nan")
+    increase = final - initial
+    pressure = abs(geometry["pressure"])
+    radius = geometry["pipette_radius"]
+    zeta = p["wall_factor"]
+    modulus = p["cytoplasm_modulus"]
+    if pressure > 0 and increase > 0:
+        effective = 3 * zeta * pressure * radius / (2 * math.pi * increase)
+        calibrated = 2 * math.pi * modulus * increase / (3 * pressure * radius)
+    else:
+        effective = calibrated = float("nan")
+    converged = list(getattr(run, "stage_converged", []))
+    scalars = {
+        "pipette_radius": (radius, "µm", "inner radius R_p of the pipette"),
+        "mouth_height": (geometry["mouth_height"], "µm",
+                         "height z_m of the pipette's mouth face, sqrt(R_C² − R_p²)"),
+        "cell_center": (geometry["cell_center"], "µm",
+                        "height of the cell's initial centre on the axis"),
+        "pipette_top_height": (geometry["top_height"], "µm",
+                               "height of the pipette's open top end"),
+        "pressure": (-pressure, "kPa", "suction pressure ΔP = P1 − P0 in the lumen "
+                                       "(negative: suction)"),
+        "aspiration_length_initial": (initial, "µm", "aspiration length L_p at the end of "
+                                                     "the relax stage (before suction)"),
+        "aspiration_length_equilibrium": (final, "µm", "aspiration length L_p at the end of "
+                                                       "the aspiration"),
+        "aspiration_length_increase": (increase, "µm", "ΔL_p: increase of the aspiration "
+                                                       "length under the suction"),
+        "effective_modulus": (effective, "kPa",
+                              f"Theret's E_eff = (3ζ/2π)|ΔP| R_p/ΔL_p with ζ = {zeta:g} "
+                              "(NaN without suction)"),
+        "calibrated_wall_factor": (calibrated, "1",
+                                   "ζ = 2π E_C ΔL_p/(3|ΔP| R_p), for which Theret's law "
+                                   "gives E_C; with E_N = E_C the calibration of the wall "
+                                   "factor for this cell and pipette"),
+        "aspiration_converged": (int(bool(converged[-1])) if converged else 0, "1",
+                                 "1 if the aspiration ended at equilibrium"),
+        "relax_converged": (int(bool(converged[0])) if converged else 0, "1",
+                            "1 if the relax stage ended at equilibrium"),
+    }
+    ds = complete_dataset(ds, run, history, elapsed, scalars, run.diagnostic_units)
+    if "stage" in ds:
+        ds["stage"].attrs["stage_names"] = "; ".join(s.name for s in run.stage_list())
+    return ds
