@@ -52,6 +52,49 @@ def fit_kelvin_voigt(time, values) -> dict:
             "r_squared": _r_squared(values, kelvin_voigt(time, plateau, tau))}
 
 
+def exponential_decay(time, amplitude, relaxation_time, rate_factor=1.0):
+    """E(t) = E_0 exp(−k t/τ), k = ``rate_factor``."""
+    return amplitude * np.exp(-rate_factor * np.asarray(time) / relaxation_time)
+
+
+def fit_exponential_decay(time, values, rate_factor: float = 1.0) -> dict:
+    """Fit ``values(time) = E_0 exp(−k t/τ)`` with k = ``rate_factor`` fixed
+    (k = 2 for an energy that decays as the square of a Kelvin–Voigt
+    displacement, E_ε = E_0 exp(−2t/τ_R)).
+
+    Returns ``{"amplitude", "relaxation_time", "amplitude_error",
+    "relaxation_time_error", "r_squared"}`` (errors: one standard deviation
+    from the covariance of the least-squares fit).
+
+    Raises ValueError for fewer than three points or a curve that does not
+    decay.
+    """
+    time = np.asarray(time, dtype=float)
+    values = np.asarray(values, dtype=float)
+    if time.shape != values.shape or time.size < 3:
+        raise ValueError(f"need at least three (time, value) points of equal shape, got "
+                         f"{time.shape} and {values.shape}")
+    finite = np.isfinite(time) & np.isfinite(values)
+    time, values = time[finite], values[finite]
+    first = values[0]
+    if first == 0 or not abs(values[-1]) < abs(first):
+        raise ValueError("the curve does not decay: nothing to fit")
+    # initial guess: τ where the curve has fallen to exp(−k) of its start
+    fallen = np.nonzero(np.abs(values) <= np.exp(-1.0) * abs(first))[0]
+    tau0 = (rate_factor * time[fallen[0]] if fallen.size and time[fallen[0]] > 0
+            else rate_factor * np.ptp(time))
+
+    def law(t, amplitude, tau):
+        return exponential_decay(t, amplitude, tau, rate_factor)
+
+    (amplitude, tau), covariance = curve_fit(law, time, values, p0=(first, tau0),
+                                             maxfev=20000)
+    errors = np.sqrt(np.diag(covariance))
+    return {"amplitude": float(amplitude), "relaxation_time": float(tau),
+            "amplitude_error": float(errors[0]), "relaxation_time_error": float(errors[1]),
+            "r_squared": _r_squared(values, law(time, amplitude, tau))}
+
+
 def hertz_force(compression, radius, reduced_modulus):
     """F = (sqrt(2R) E'/3) δ^{3/2}: a sphere of radius R (µm) between two
     rigid plates, δ the total compression (µm), E' = E/(1 − ν²) (kPa); F in

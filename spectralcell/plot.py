@@ -677,6 +677,8 @@ def viscoelastic_compression_figure(ds):
     they move, with the force at the compression limit marked, and tr Σ at
     the end with the plates' faces (at v = 0: the plate-compression figure)."""
     p = _parameters(ds)["setup"]
+    if p.get("mode") == "relaxation":
+        return _relaxation_figure(ds, p)
     if not p.get("plate_velocity") or ds["compression"].dims != ("time",):
         return plate_compression_figure(ds)
     plt = _pyplot()
@@ -692,6 +694,56 @@ def viscoelastic_compression_figure(ds):
     ax.set_ylabel(label(ds["plate_force"]))
     ax.legend()
     _plates_map(ds, axes[1], p)
+    fig.suptitle(ds.attrs.get("title", ""))
+    return fig
+
+
+def energy_relaxation(ds, ax=None):
+    """The strain energy E_ε, the outside springs' energy E_γ and the
+    dissipated energy D after the removal of the plates, normalised by the
+    energy stored at the removal, with the fits E_0 exp(−2t/τ_R) and
+    E_0 [1 − exp(−2t/τ_R)] (viscoelastic-compression, relaxation mode)."""
+    from .fits import exponential_decay, kelvin_voigt
+
+    plt = _pyplot()
+    if ax is None:
+        _, ax = plt.subplots(figsize=(6, 4.5), constrained_layout=True)
+    released = np.isfinite(ds["dissipated_energy"].values)
+    since = ds["time"].values[released] - float(ds["release_start"])
+    strain = ds["strain_energy"].values[released]
+    springs = ds["suppression_energy"].values[released]
+    dissipated = ds["dissipated_energy"].values[released]
+    stored = strain[0] + springs[0]
+    ax.plot(since, strain / stored, label="strain energy E_ε")
+    ax.plot(since, springs / stored, label="outside springs E_γ")
+    ax.plot(since, dissipated / stored, label="dissipated D")
+    ax.plot(since, (strain + springs + dissipated) / stored, color="k", lw=0.8,
+            label="E_ε + E_γ + D")
+    if "relaxation_time_strain" in ds:
+        tau_e, tau_d = float(ds["relaxation_time_strain"]), float(ds["relaxation_time_dissipated"])
+        ax.plot(since, exponential_decay(since, float(ds["fitted_initial_energy"]), tau_e, 2.0)
+                / stored, "--", color="tab:blue",
+                label=f"E_0 exp(−2t/τ_R), τ_R = {tau_e:.3g} s")
+        ax.plot(since, kelvin_voigt(since, float(ds["fitted_dissipated_plateau"]), tau_d / 2)
+                / stored, "--", color="tab:green",
+                label=f"E_0 [1 − exp(−2t/τ_R)], τ_R = {tau_d:.3g} s")
+    ax.set_xlabel("time since the removal of the plates [s]")
+    ax.set_ylabel("energy / (E_ε + E_γ) at the removal")
+    title = f"energy balance error {float(ds['energy_balance_error']):.2%}"
+    if "effective_viscosity" in ds:
+        title += (f"; E_eff = {float(ds['effective_modulus']):.3g} kPa, η_eff = "
+                  f"{float(ds['effective_viscosity']):.3g} kPa·s")
+    ax.set_title(title, fontsize=9)
+    ax.legend(fontsize=8)
+    return ax
+
+
+def _relaxation_figure(ds, p):
+    """The quasi-static curve before the removal and the energies after it."""
+    plt = _pyplot()
+    fig, axes = plt.subplots(1, 2, figsize=(12, 4.8), constrained_layout=True)
+    force_compression(ds, ax=axes[0])
+    energy_relaxation(ds, ax=axes[1])
     fig.suptitle(ds.attrs.get("title", ""))
     return fig
 

@@ -63,3 +63,21 @@ def test_cylinder_fit_recovers_the_modulus_of_the_flamant_prefactor():
     assert fit["r_squared"] > 0.999999
     with pytest.raises(ValueError, match="at least three points"):
         fit_cylinder([0.1, 0.2], [0.5, 1.0], nu)
+
+
+def test_exponential_decay_recovers_known_parameters_with_the_rate_factor():
+    """E = E_0 exp(−2t/τ_R): τ_R is recovered with k = 2, and reads half as
+    long with k = 1 (the same curve)."""
+    t = np.linspace(0, 1.0, 120)
+    rng = np.random.default_rng(7)
+    energy = fits.exponential_decay(t, 3.5, 0.2, 2.0) + 1e-4 * rng.standard_normal(t.size)
+    result = fits.fit_exponential_decay(t, energy, rate_factor=2.0)
+    assert result["amplitude"] == pytest.approx(3.5, rel=1e-3)
+    assert result["relaxation_time"] == pytest.approx(0.2, rel=1e-3)
+    assert result["r_squared"] > 0.9999
+    assert fits.fit_exponential_decay(t, energy)["relaxation_time"] == pytest.approx(0.1, rel=1e-3)
+    # two exponentials of very different rates are not one
+    double = 0.5 * np.exp(-t / 0.02) + 0.5 * np.exp(-t / 0.5)
+    assert fits.fit_exponential_decay(t, double)["r_squared"] < 0.97
+    with pytest.raises(ValueError, match="decay"):
+        fits.fit_exponential_decay(t, 1 + t)

@@ -110,3 +110,100 @@ def test_stopped_and_resumed_mid_motion_gives_the_same_numbers(tmp_path, monkeyp
         np.testing.assert_array_equal(resumed[name].values, reference[name].values)
     assert float(resumed.force_at_compression_limit) == float(
         reference.force_at_compression_limit)
+
+
+# -- relaxation mode ------------------------------------------------------------------------
+RELAX = dict(grid=64, domain_size=24.0, cell_radius=6.0, interface_width=0.8,
+             plate_clearance=0.5, geometry="axisymmetric", mode="relaxation",
+             release_duration=0.6)
+
+
+@pytest.fixture(scope="module")
+def relaxation():
+    return sc.setups.viscoelastic_compression(**RELAX).execute(progress=False)
+
+
+def test_relaxation_energies_decay_as_one_exponential_and_balance(relaxation):
+    """After the plates are removed, E_ε decays as E_0 exp(−2t/τ_R) (R² >=
+    0.99) and the stored energy (strain + the outside springs) plus the
+    dissipated energy, summed independently from ξ|∂t u|², stays at its
+    value at the removal."""
+    ds = relaxation
+    released = np.isfinite(ds.dissipated_energy.values)
+    since = ds.time.values[released] - float(ds.release_start)
+    strain = ds.strain_energy.values[released]
+    dissipated = ds.dissipated_energy.values[released]
+    springs = ds.suppression_energy.values[released]
+    assert since[0] == 0 and dissipated[0] == 0 and strain[0] == float(ds.initial_strain_energy)
+    # the plates are gone: no force on them after the removal, and the stage is the last
+    assert np.all(ds.upper_plate_force.values[released][1:] == 0)
+    assert float(ds.strain_energy_fit_r_squared) >= 0.99
+    assert float(ds.dissipated_energy_fit_r_squared) >= 0.99
+    assert strain[-1] < 1e-3 * strain[0]          # relaxed: nothing stored is left
+    assert np.all(np.diff(dissipated) >= 0)
+    total = strain + springs + dissipated
+    # at this coarse size (w/R_C = 0.13) the interface moving through the
+    # strained outside changes the stored energy by ~2 % (docs/validation.md)
+    assert np.max(np.abs(total / total[0] - 1)) == pytest.approx(
+        float(ds.energy_balance_error), rel=1e-12)
+    assert float(ds.energy_balance_error) < 0.04
+    # without the outside springs' energy the balance is off by their share
+    assert np.max(np.abs((strain + dissipated) / strain[0] - 1)) > 0.1
+    # the two fits agree on τ_R, and the strain-energy fit starts at the measured E_0
+    tau_strain, tau_dissipated = (float(ds.relaxation_time_strain),
+                                  float(ds.relaxation_time_dissipated))
+    assert tau_strain == pytest.approx(tau_dissipated, rel=0.1)
+    assert float(ds.relaxation_time) == pytest.approx(0.5 * (tau_strain + tau_dissipated))
+    assert float(ds.fitted_initial_energy) == pytest.approx(strain[0], rel=0.2)
+    assert float(ds.effective_viscosity) == pytest.approx(
+        float(ds.effective_modulus) * float(ds.relaxation_time), rel=1e-12)
+    assert ds.strain_energy.attrs["units"] == "nN·µm"
+    assert ds.effective_viscosity.attrs["units"] == "kPa·s"
+
+
+def test_relaxation_compresses_as_plate_compression_does(relaxation):
+    """The quasi-static part is the plate-compression run to the same
+    compression: same curve, same E_eff."""
+    keys = {k: v for k, v in RELAX.items() if k not in ("mode", "release_duration")}
+    reference = sc.setups.plate_compression(**keys).execute(progress=False)
+    np.testing.assert_array_equal(relaxation.plate_force.values, reference.plate_force.values)
+    assert float(relaxation.effective_modulus) == float(reference.effective_modulus)
+    np.testing.assert_array_equal(relaxation.compression.values, reference.compression.values)
+    # the plates' faces stop at R_C (1 − max_compression) = 0.9 R_C
+    assert float(relaxation.plate_face.min()) == pytest.approx(0.9 * 6.0, rel=1e-12)
+
+
+def test_relaxation_time_scales_with_the_friction(relaxation):
+    """ξ ∂t u = ∇·σ + F: the relaxation time is ξ/E times a length squared,
+    so doubling ξ doubles τ_R (up to the phase fields' own, ξ-independent,
+    interface relaxation)."""
+    slow = sc.setups.viscoelastic_compression(
+        **{**RELAX, "friction": 0.008, "release_duration": 1.2}).execute(progress=False)
+    ratio = float(slow.relaxation_time) / float(relaxation.relaxation_time)
+    assert ratio == pytest.approx(2.0, rel=0.05)
+
+
+def test_relaxation_mode_refuses_a_plate_velocity():
+    with pytest.raises(ValueError, match="plate_velocity = 1.0 µm/s with mode = 'relaxation'"):
+        sc.setups.viscoelastic_compression(**RELAX, plate_velocity=1.0)
+    with pytest.raises(ValueError, match="release_duration = 0"):
+        sc.setups.viscoelastic_compression(**RELAX | {"release_duration": 0})
+    run = sc.setups.viscoelastic_compression(**RELAX, plate_velocity=0)
+    assert run.stages[-1].name == "release" and run.stages[-2].name.startswith("compress")
+
+
+def test_relaxation_figure_draws_the_energies_and_their_fits(relaxation):
+    from spectralcell import plot
+
+    ds = relaxation
+    fig = plot.figure(ds)
+    energies = fig.axes[1]
+    labels = [line.get_label() for line in energies.lines]
+    assert labels[:4] == ["strain energy E_ε", "outside springs E_γ", "dissipated D",
+                          "E_ε + E_γ + D"]
+    released = np.isfinite(ds.dissipated_energy.values)
+    stored = float(ds.initial_strain_energy) + float(ds.initial_suppression_energy)
+    np.testing.assert_allclose(energies.lines[0].get_ydata(),
+                               ds.strain_energy.values[released] / stored)
+    assert any("τ_R" in label for label in labels)
+    plot._pyplot().close(fig)

@@ -19,15 +19,45 @@ the last time (v = 0: the last equilibrium) with δ/(2R_C) ≤
 ``compression_limit`` (MODEL.md: 0.05), with that compression in
 ``compression_at_limit``.
 
-The relaxation mode of set-up 6 (compress quasi-statically, remove the
-plates, strain and dissipated energy) is not part of this set-up yet.
+With ``mode = "relaxation"`` the run is MODEL.md's relaxation experiment
+instead: the plates close quasi-statically (one grid spacing at a time, to
+equilibrium, as plate-compression) to δ = ``max_compression``·2R_C
+(default 0.1), are removed at once (:class:`~spectralcell.protocols.RemovePlates`),
+and the cell relaxes for ``release_duration`` s. Besides the quasi-static
+curve and its contact-law fit (``effective_modulus`` E_eff), it records
+
+* ``strain_energy(time)``: E_ε = ½∫σ:ε dV with the geometry's volume
+  element (:meth:`spectralcell.model.Model.strain_energy`), every step;
+* ``dissipated_energy(time)``: D(t) = ∫₀ᵗ∫ ξ|∂t u|² dV dt' since the
+  removal (NaN before), summed step by step from the velocity of each step
+  (|Δu|²ξ/Δt: second-order accurate for a smooth relaxation), computed
+  independently of E_ε, so that E_ε + D = E_0 is a check of the scheme's
+  energy balance and not an identity;
+* ``suppression_energy(time)``: ½∫γ(1 − h(ρ))|u|² dV, the energy stored in
+  the springs that hold the outside (it belongs to the balance too);
+
+the fits E_ε = E_0 exp(−2t/τ_R) and D = E_0 [1 − exp(−2t/τ_R)] (t since
+the removal) with their R², ``relaxation_time`` τ_R the mean of the two,
+``initial_strain_energy`` E_0 (measured at the removal),
+``energy_balance_error`` max_t |E_ε + E_γ + D − (E_ε + E_γ)(0)|/(E_ε +
+E_γ)(0), and ``effective_viscosity`` η_eff = E_eff·τ_R.
+
+The energy released after the removal is the strain energy *and* the
+energy E_γ of the suppression springs γ(1 − h(ρ)) that hold the outside
+(the compressed cell's displacement reaches a few interface widths beyond
+its ρ = ½ contour): E_ε + D = E_0 holds only with E_γ on the stored side,
+which is 17 % of E_0 at w/R_C = 0.13 and falls with w/R_C. What is left is
+the work of the moving interface (the moduli h(ρ)C change where the strain
+is not zero), of order w/R_C too (docs/validation.md).
 """
 
 from __future__ import annotations
 
 import numpy as np
 
-from ..protocols import PlateVelocity, Stage, plates_of
+from ..fits import fit_exponential_decay, fit_kelvin_voigt
+from ..model import interpolation
+from ..protocols import PlateVelocity, RemovePlates, Stage, plates_of
 from . import plate_compression as _plates
 from .base import Parameter, Run, resolve_parameters
 
@@ -38,6 +68,13 @@ NAME = "viscoelastic-compression"
 _NOT_HERE = ("shape", "retract")
 
 PARAMETERS = {
+    "mode": Parameter("mode", "compression", choices=("compression", "relaxation"),
+                      doc="compression: plates at plate_velocity; relaxation: compress "
+                          "quasi-statically to max_compression, remove the plates, "
+                          "follow the energies"),
+    "release_duration": Parameter("release_duration", 1.0, "s", 0.0, None, low_open=True,
+                                  doc="relaxation mode: time followed after the plates "
+                                      "are removed"),
     "plate_velocity": Parameter("plate_velocity", 0.5, "µm/s", 0.0, None,
                                 doc="speed of each plate towards the centre (0: "
                                     "quasi-static steps; MODEL.md: 0.5 to 2.5)"),
@@ -66,6 +103,12 @@ def viscoelastic_compression(**parameters) -> Run:
         ``max_compression``.
     """
     p = resolve_parameters(NAME, PARAMETERS, parameters)
+    if p["mode"] == "relaxation" and p["plate_velocity"] != 0:
+        if "plate_velocity" in parameters:
+            raise ValueError(f"plate_velocity = {p['plate_velocity']} µm/s with mode = "
+                             "'relaxation': the relaxation mode compresses quasi-statically "
+                             "(plate_velocity = 0); leave plate_velocity out or set it to 0")
+        p["plate_velocity"] = 0.0
     if p["compression_limit"] > p["max_compression"]:
         raise ValueError(f"compression_limit = {p['compression_limit']} is above "
                          f"max_compression = {p['max_compression']}: the plates stop "
@@ -85,14 +128,64 @@ def viscoelastic_compression(**parameters) -> Run:
         run.t_end = sum(stage.duration for stage in stages)
         run.until_equilibrium = False
     run.postprocess = _postprocess
+    if p["mode"] == "relaxation":
+        _add_relaxation(run, p)
+        run.title = (f"Viscoelastic relaxation ({p['geometry']}) after compression to "
+                     f"δ/(2R_C) = {p['max_compression']:g}, E_N/E_C = "
+                     f"{p['stiffness_ratio']:g}, V_N/V_C = {p['nucleus_volume_fraction']:g}")
+        return run
     run.title = (f"Viscoelastic compression ({p['geometry']}), v = {velocity:g} µm/s, "
                  f"E_N/E_C = {p['stiffness_ratio']:g}, "
                  f"V_N/V_C = {p['nucleus_volume_fraction']:g}")
     return run
 
 
+#: the stage in which the plates are taken away (relaxation mode)
+RELEASE = "release"
+
+
+def _add_relaxation(run: Run, p: dict):
+    """Append the release stage and the energy diagnostics to a quasi-static run."""
+    model = run.model
+    grid, geometry, cell = model.grid, model.geometry, model.cell
+    weight = geometry.volume_weight(grid)
+    friction, suppression = cell.friction, cell.suppression
+    run.stages = run.stages + (Stage(RELEASE, p["release_duration"], False,
+                                     (RemovePlates(),)),)
+    run.t_end += p["release_duration"]
+
+    def strain_energy(s):
+        return model.strain_energy(s.rho, s.psi, s.displacement)
+
+    def dissipation(s):
+        """ξ∫|Δu/Δt|² dV Δt of the step that made ``s`` (0 before the first)."""
+        if s.velocity is None or s.previous_dt <= 0:
+            return 0.0
+        speed2 = s.velocity[0] ** 2 + s.velocity[1] ** 2
+        return float(friction * np.sum(speed2 * weight) * s.previous_dt)
+
+    def suppression_energy(s):
+        u2 = s.displacement[0] ** 2 + s.displacement[1] ** 2
+        return 0.5 * suppression * float(np.sum((1.0 - interpolation(s.rho)) * u2 * weight))
+
+    energy = "nN·µm" if geometry.axisymmetric else "nN·µm/µm"
+    run.diagnostics = {**run.diagnostics, "strain_energy": strain_energy,
+                       "step_dissipation": dissipation,
+                       "suppression_energy": suppression_energy}
+    run.diagnostic_units = {
+        **run.diagnostic_units,
+        "strain_energy": (energy, "strain energy E_ε = ½∫σ:ε dV, every step"),
+        "step_dissipation": (energy, "energy dissipated by the friction in the step that "
+                                     "ends here, ξ∫|Δu/Δt|² dV Δt"),
+        "suppression_energy": (energy, "energy of the outside suppression springs "
+                                       "½∫γ(1 − h(ρ))|u|² dV"),
+    }
+
+
 def _postprocess(run: Run, state, history, elapsed):
     p = run.parameters
+    if p["mode"] == "relaxation":
+        return _relaxation_postprocess(run, state, history, elapsed)
     limit = p["compression_limit"]
     if p["plate_velocity"] == 0:
         ds = _plates.postprocess(run, state, history, elapsed)
@@ -126,4 +219,75 @@ def _postprocess(run: Run, state, history, elapsed):
     return ds
 
 
-__all__ = ["NAME", "PARAMETERS", "viscoelastic_compression"]
+def _relaxation_postprocess(run: Run, state, history, elapsed):
+    """The plate-compression dataset with the energies after the removal and
+    their fits (see the module docstring)."""
+    ds = _plates.postprocess(run, state, history, elapsed)
+    energy_unit = ds.strain_energy.attrs["units"]
+    stage = ds.stage.values
+    release = [s.name for s in run.stage_list()].index(RELEASE)
+    after = np.nonzero(stage == release)[0]
+    time = ds.time.values
+    dissipated = np.full(time.shape, np.nan)
+    scalars = {}
+    if after.size:
+        start = after[0] - 1   # the last compressed equilibrium: the removal
+        released = np.r_[start, after]
+        since = time[released] - time[start]
+        strain = ds.strain_energy.values[released]
+        dissipated[released] = np.r_[0.0, np.cumsum(ds.step_dissipation.values[after])]
+        springs = ds.suppression_energy.values[released]
+        stored = strain + springs
+        balance = (stored + dissipated[released]) / stored[0] - 1.0
+        scalars.update({
+            "release_start": (float(time[start]), "s", "time at which the plates were "
+                                                       "removed"),
+            "initial_strain_energy": (float(strain[0]), energy_unit,
+                                      "E_0: strain energy at the removal"),
+            "initial_suppression_energy": (float(springs[0]), energy_unit,
+                                           "energy of the outside springs at the removal"),
+            "energy_balance_error": (float(np.max(np.abs(balance))), "1",
+                                     "max over the relaxation of |E_ε + E_γ + D − (E_ε + "
+                                     "E_γ)(0)|/(E_ε + E_γ)(0), E_γ the outside springs' "
+                                     "energy"),
+        })
+        try:
+            decay = fit_exponential_decay(since, strain, rate_factor=2.0)
+            # D = E_0 [1 − exp(−2t/τ_R)] is a Kelvin–Voigt law with time constant τ_R/2
+            growth = fit_kelvin_voigt(since, dissipated[released])
+        except (ValueError, RuntimeError) as error:
+            ds.attrs["relaxation_fit"] = f"failed: {error}"
+        else:
+            tau_strain = decay["relaxation_time"]
+            tau_dissipated = 2.0 * growth["relaxation_time"]
+            tau = 0.5 * (tau_strain + tau_dissipated)
+            ds.attrs["relaxation_fit"] = ("E_ε = E_0 exp(−2t/τ_R) and D = E_0 [1 − "
+                                          "exp(−2t/τ_R)], t since the removal")
+            scalars.update({
+                "relaxation_time": (tau, "s", "τ_R: mean of the strain-energy and "
+                                              "dissipated-energy fits"),
+                "relaxation_time_strain": (tau_strain, "s", "τ_R of the fit to E_ε"),
+                "relaxation_time_dissipated": (tau_dissipated, "s", "τ_R of the fit to D"),
+                "fitted_initial_energy": (decay["amplitude"], energy_unit,
+                                          "E_0 of the fit to E_ε"),
+                "fitted_dissipated_plateau": (growth["plateau"], energy_unit,
+                                              "plateau of the fit to D (the energy stored "
+                                              "at the removal, E_ε + E_γ)"),
+                "strain_energy_fit_r_squared": (decay["r_squared"], "1", "R² of the fit "
+                                                                         "to E_ε"),
+                "dissipated_energy_fit_r_squared": (growth["r_squared"], "1",
+                                                    "R² of the fit to D"),
+            })
+            if "effective_modulus" in ds:
+                modulus = float(ds.effective_modulus)
+                scalars["effective_viscosity"] = (modulus * tau, "kPa·s",
+                                                  "η_eff = E_eff·τ_R")
+    ds["dissipated_energy"] = ("time", dissipated, {
+        "units": energy_unit, "long_name": "energy dissipated since the removal of the "
+                                           "plates, ∫∫ξ|∂t u|² dV dt (NaN before)"})
+    for name, (value, unit, long_name) in scalars.items():
+        ds[name] = ((), value, {"units": unit, "long_name": long_name})
+    return ds
+
+
+__all__ = ["NAME", "PARAMETERS", "RELEASE", "viscoelastic_compression"]
