@@ -86,6 +86,9 @@ PARAMETERS = {p.name: p for p in (
               doc="thickness of the pipette's wall"),
     Parameter("bead_radius", 4.0, "µm", 0.0, None, low_open=True,
               doc="radius of the bead at the bottom pole"),
+    Parameter("lumen_depth", 2.0, "1", 0.0, 4.0,
+              doc="the suction's lumen p(x) begins this many interface widths below the "
+                  "mouth face (the diffuse seal: see the module notes)"),
     Parameter("domain_size", 64.0, "µm", 0.0, None, low_open=True,
               doc="side of the domain (r from −L/2 to L/2 mirrored, z from −L/2 to L/2)"),
     Parameter("grid", 256, "1", 16, 8192, integer=True, doc="grid points per side"),
@@ -195,7 +198,8 @@ def micropipette(**parameters) -> Run:
                      p["excluded_volume"], cell.saturation,
                      description={"pipette_radius": pipette_radius, "mouth_height": mouth,
                                   "top_height": top, "wall_thickness": p["wall_thickness"]})
-    suction = Suction(shapes.pipette_lumen(grid, pipette_radius, mouth, top, edge), 0.0,
+    lumen_bottom = mouth - p["lumen_depth"] * width
+    suction = Suction(shapes.pipette_lumen(grid, pipette_radius, lumen_bottom, top, edge), 0.0,
                       cell.saturation)
     bead = BeadAdhesion(shapes.disk(grid, p["bead_radius"], edge, center=(0.0, bead_center)),
                         p["bead_adhesion"], grid,
@@ -307,9 +311,11 @@ def postprocess(run: Run, state, history, elapsed) -> xr.Dataset:
     stage = np.asarray(history.diagnostics.get("stage", []), dtype=float)
     length = np.asarray(history.diagnostics.get("aspiration_length", []), dtype=float)
     relaxed = np.nonzero(stage == 0)[0]
-    aspirated = np.nonzero(stage == len(run.stage_list()) - 1)[0]
     initial = float(length[relaxed[-1]]) if relaxed.size else float("nan")
-    final = float(length[aspirated[-1]]) if aspirated.size else float("nan")
+    # the final state itself: a stage already at equilibrium when it begins
+    # (no suction) takes no step and records nothing
+    final = (aspiration_length(state.rho, run.model.grid, geometry["mouth_height"])
+             if stage.size else float("nan"))
     increase = final - initial
     pressure = abs(geometry["pressure"])
     radius = geometry["pipette_radius"]
