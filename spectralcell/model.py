@@ -389,11 +389,17 @@ class Model:
         confinement set-ups have none, where ½∫Σ:ε dV is this). Outside the
         cell the moduli vanish, and so does W. Five FFTs.
         """
-        mu, lam, _ = self._moduli(rho, psi)
+        w_c, w_n = self._strain_energies(displacement)
+        h_rho, h_psi = interpolation(rho), interpolation(psi)
+        return (h_rho - h_psi) * w_c + h_psi * w_n
+
+    def _strain_energies(self, displacement):
+        """The energy densities W_C(ε), W_N(ε) of the cytoplasm and nucleus
+        moduli at the strain of ``displacement`` (see
+        :meth:`strain_energy_density`)."""
         displacement = np.ascontiguousarray(displacement, dtype=float)
         u_hat = self.fft.forward(displacement)
-        grid = self.grid
-        strain = self.fft.inverse(operators.symmetric_gradient(u_hat, grid),
+        strain = self.fft.inverse(operators.symmetric_gradient(u_hat, self.grid),
                                   overwrite_input=True)
         trace = strain[0] + strain[1]
         squares = strain[0] ** 2 + strain[1] ** 2 + 2.0 * strain[2] ** 2
@@ -401,7 +407,41 @@ class Model:
             hoop = displacement[0] * self._inverse_r
             trace = trace + hoop
             squares = squares + hoop ** 2
-        return mu * squares + 0.5 * lam * trace ** 2
+        return tuple(mu * squares + 0.5 * lam * trace ** 2
+                     for lam, mu in (self.lame_cytoplasm, self.lame_nucleus))
+
+    def interface_power(self, rho, psi, displacement, velocity) -> float:
+        """Rate at which the moving interfaces change the stored energy, at
+        fixed u (nN·µm/s in axial symmetry).
+
+        The stored energy 𝓔 = ∫ [(h(ρ) − h(ψ)) W_C + h(ψ) W_N + ½γ(1 −
+        h(ρ))|u|²] dV depends on the phase fields too, so along the model's
+        dynamics d𝓔/dt = −∫ξ|∂t u|² dV + P with
+
+            P = ∫ [h'(ρ) ∂t ρ (W_C − ½γ|u|²) + h'(ψ) ∂t ψ (W_N − W_C)] dV
+
+        (the first part is ∫ (∂W/∂ε : ε̇ + γ(1 − h)u·u̇) = −∫(∇·σ + F_tot)·u̇
+        after an integration by parts on the periodic grid, with no other
+        force). Here ∂t φ is taken as the advection −v·∇φ by the material
+        velocity ``velocity`` (the relaxation terms vanish on the
+        equilibrium tanh profile), so P is first-order in how far the
+        profiles are from it. Eleven FFTs.
+        """
+        rho = np.ascontiguousarray(rho, dtype=float)
+        psi = np.ascontiguousarray(psi, dtype=float)
+        w_c, w_n = self._strain_energies(displacement)
+        grid = self.grid
+        fields = self.fields(rho, psi)
+        diffusion = self.cell.diffusion
+        rate_rho = (self.phase_field_explicit(rho, fields.grad_rho, fields.hessian_rho, velocity)
+                    + diffusion * (fields.hessian_rho[0] + fields.hessian_rho[1]))
+        rate_psi = (self.phase_field_explicit(psi, fields.grad_psi, fields.hessian_psi, velocity)
+                    + diffusion * (fields.hessian_psi[0] + fields.hessian_psi[1]))
+        u2 = displacement[0] ** 2 + displacement[1] ** 2
+        gamma = self.cell.suppression
+        density = (interpolation_derivative(rho) * rate_rho * (w_c - 0.5 * gamma * u2)
+                   + interpolation_derivative(psi) * rate_psi * (w_n - w_c))
+        return self.geometry.integrate(density, grid)
 
     def strain_energy(self, rho, psi, displacement) -> float:
         """E_ε = ½∫σ:ε dV with the geometry's volume element (2πr dr dz in

@@ -699,9 +699,9 @@ def viscoelastic_compression_figure(ds):
 
 
 def energy_relaxation(ds, ax=None):
-    """The strain energy E_ε, the outside springs' energy E_γ and the
-    dissipated energy D after the removal of the plates, normalised by the
-    energy stored at the removal, with the fits E_0 exp(−2t/τ_R) and
+    """The strain energy E_ε, the outside springs' energy E_γ, the
+    dissipated energy D and the interfaces' work W after the removal of the
+    plates, normalised by the energy stored at the removal, with the fits E_0 exp(−2t/τ_R) and
     E_0 [1 − exp(−2t/τ_R)] (viscoelastic-compression, relaxation mode)."""
     from .fits import exponential_decay, kelvin_voigt
 
@@ -716,9 +716,11 @@ def energy_relaxation(ds, ax=None):
     stored = strain[0] + springs[0]
     ax.plot(since, strain / stored, label="strain energy E_ε")
     ax.plot(since, springs / stored, label="outside springs E_γ")
+    work = ds["interface_work"].values[released]
     ax.plot(since, dissipated / stored, label="dissipated D")
-    ax.plot(since, (strain + springs + dissipated) / stored, color="k", lw=0.8,
-            label="E_ε + E_γ + D")
+    ax.plot(since, work / stored, label="interfaces' work W")
+    ax.plot(since, (strain + springs + dissipated - work) / stored, color="k", lw=0.8,
+            label="E_ε + E_γ + D − W")
     if "relaxation_time_strain" in ds:
         tau_e, tau_d = float(ds["relaxation_time_strain"]), float(ds["relaxation_time_dissipated"])
         ax.plot(since, exponential_decay(since, float(ds["fitted_initial_energy"]), tau_e, 2.0)

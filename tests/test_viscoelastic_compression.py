@@ -125,31 +125,37 @@ def relaxation():
 
 def test_relaxation_energies_decay_as_one_exponential_and_balance(relaxation):
     """After the plates are removed, E_ε decays as E_0 exp(−2t/τ_R) (R² >=
-    0.99) and the stored energy (strain + the outside springs) plus the
-    dissipated energy, summed independently from ξ|∂t u|², stays at its
-    value at the removal."""
+    0.99), and the model's energy identity holds: the stored energy (strain
+    + the outside springs) plus the dissipated energy, summed independently
+    from ξ|∂t u|², minus the interfaces' work, stays at its value at the
+    removal."""
     ds = relaxation
     released = np.isfinite(ds.dissipated_energy.values)
     since = ds.time.values[released] - float(ds.release_start)
     strain = ds.strain_energy.values[released]
     dissipated = ds.dissipated_energy.values[released]
     springs = ds.suppression_energy.values[released]
+    work = ds.interface_work.values[released]
     assert since[0] == 0 and dissipated[0] == 0 and strain[0] == float(ds.initial_strain_energy)
-    # the plates are gone: no force on them after the removal, and the stage is the last
+    # the plates are gone: no force on them after the removal
     assert np.all(ds.upper_plate_force.values[released][1:] == 0)
+    # before the removal nothing is dissipated or worked in the bookkeeping
+    assert np.all(ds.step_dissipation.values[~released] == 0)
     assert float(ds.strain_energy_fit_r_squared) >= 0.99
     assert float(ds.dissipated_energy_fit_r_squared) >= 0.99
     assert strain[-1] < 1e-3 * strain[0]          # relaxed: nothing stored is left
-    assert np.all(np.diff(dissipated) >= 0)
-    total = strain + springs + dissipated
-    # at this coarse size (w/R_C = 0.13) the interface moving through the
-    # strained outside changes the stored energy by ~2 % (docs/validation.md)
+    assert np.all(np.diff(dissipated) > 0)
+    total = strain + springs + dissipated - work
     assert np.max(np.abs(total / total[0] - 1)) == pytest.approx(
         float(ds.energy_balance_error), rel=1e-12)
-    assert float(ds.energy_balance_error) < 0.04
-    # without the outside springs' energy the balance is off by their share
-    assert np.max(np.abs((strain + dissipated) / strain[0] - 1)) > 0.1
-    # the two fits agree on τ_R, and the strain-energy fit starts at the measured E_0
+    # the time discretisation at error_tolerance 3e-5 (1.3 % at 3e-6; docs/validation.md)
+    assert float(ds.energy_balance_error) < 0.015
+    # each of the two diffuse-interface terms matters at this coarse size (w/R_C = 0.13):
+    # without the springs' energy the balance is off by their share, without W by ~1.5 %
+    assert float(ds.strain_dissipation_balance_error) > 0.1
+    assert np.max(np.abs((strain + springs + dissipated) / total[0] - 1)) > 0.02
+    assert 0.1 < float(ds.initial_suppression_energy) / strain[0] < 0.3
+    # the two fits agree on τ_R, and the strain-energy fit starts near the measured E_0
     tau_strain, tau_dissipated = (float(ds.relaxation_time_strain),
                                   float(ds.relaxation_time_dissipated))
     assert tau_strain == pytest.approx(tau_dissipated, rel=0.1)
@@ -199,8 +205,8 @@ def test_relaxation_figure_draws_the_energies_and_their_fits(relaxation):
     fig = plot.figure(ds)
     energies = fig.axes[1]
     labels = [line.get_label() for line in energies.lines]
-    assert labels[:4] == ["strain energy E_ε", "outside springs E_γ", "dissipated D",
-                          "E_ε + E_γ + D"]
+    assert labels[:5] == ["strain energy E_ε", "outside springs E_γ", "dissipated D",
+                          "interfaces' work W", "E_ε + E_γ + D − W"]
     released = np.isfinite(ds.dissipated_energy.values)
     stored = float(ds.initial_strain_energy) + float(ds.initial_suppression_energy)
     np.testing.assert_allclose(energies.lines[0].get_ydata(),

@@ -30,25 +30,31 @@ curve and its contact-law fit (``effective_modulus`` E_eff), it records
   element (:meth:`spectralcell.model.Model.strain_energy`), every step;
 * ``dissipated_energy(time)``: D(t) = ∫₀ᵗ∫ ξ|∂t u|² dV dt' since the
   removal (NaN before), summed step by step from the velocity of each step
-  (|Δu|²ξ/Δt: second-order accurate for a smooth relaxation), computed
-  independently of E_ε, so that E_ε + D = E_0 is a check of the scheme's
-  energy balance and not an identity;
-* ``suppression_energy(time)``: ½∫γ(1 − h(ρ))|u|² dV, the energy stored in
-  the springs that hold the outside (it belongs to the balance too);
+  (ξ|Δu|²/Δt: second-order accurate for a smooth relaxation), independently
+  of E_ε, so that the balance below checks the scheme and is no identity;
+* ``suppression_energy(time)``: E_γ = ½∫γ(1 − h(ρ))|u|² dV, the energy of
+  the springs that hold the outside;
+* ``interface_work(time)``: W(t) = ∫₀ᵗ P dt' since the removal, the work of
+  the moving interfaces on the stored energy
+  (:meth:`~spectralcell.model.Model.interface_power`: where h(ρ) and h(ψ)
+  change under strain, the stored energy changes at fixed u);
 
 the fits E_ε = E_0 exp(−2t/τ_R) and D = E_0 [1 − exp(−2t/τ_R)] (t since
 the removal) with their R², ``relaxation_time`` τ_R the mean of the two,
 ``initial_strain_energy`` E_0 (measured at the removal),
-``energy_balance_error`` max_t |E_ε + E_γ + D − (E_ε + E_γ)(0)|/(E_ε +
-E_γ)(0), and ``effective_viscosity`` η_eff = E_eff·τ_R.
+``effective_viscosity`` η_eff = E_eff·τ_R, and two balances:
 
-The energy released after the removal is the strain energy *and* the
-energy E_γ of the suppression springs γ(1 − h(ρ)) that hold the outside
-(the compressed cell's displacement reaches a few interface widths beyond
-its ρ = ½ contour): E_ε + D = E_0 holds only with E_γ on the stored side,
-which is 17 % of E_0 at w/R_C = 0.13 and falls with w/R_C. What is left is
-the work of the moving interface (the moduli h(ρ)C change where the strain
-is not zero), of order w/R_C too (docs/validation.md).
+* ``energy_balance_error``, the model's energy identity: max over the
+  relaxation of |E_ε + E_γ + D − W − (E_ε + E_γ)(0)|/(E_ε + E_γ)(0). It is
+  zero for the exact dynamics and measures the time discretisation;
+* ``strain_dissipation_balance_error``, MODEL.md's E_ε + D = E_0 taken
+  literally: max |E_ε + D − E_0|/E_0. It misses E_γ(0) and W, which are
+  diffuse-interface effects: the compressed cell's displacement reaches a
+  few interface widths beyond its ρ = ½ contour, where only the springs
+  hold it, and the interface moves while strained. Both shrink with
+  w/R_C (docs/validation.md has the numbers).
+
+Dissipation and interface work are evaluated only after the removal.
 """
 
 from __future__ import annotations
@@ -157,12 +163,24 @@ def _add_relaxation(run: Run, p: dict):
     def strain_energy(s):
         return model.strain_energy(s.rho, s.psi, s.displacement)
 
+    plates = plates_of(model)
+
+    def released(s):
+        """True for a state made by a step taken after the plates were removed."""
+        return plates.strength == 0 and s.velocity is not None and s.previous_dt > 0
+
     def dissipation(s):
-        """ξ∫|Δu/Δt|² dV Δt of the step that made ``s`` (0 before the first)."""
-        if s.velocity is None or s.previous_dt <= 0:
+        """ξ∫|Δu/Δt|² dV Δt of the step that made ``s`` (after the removal; else 0)."""
+        if not released(s):
             return 0.0
         speed2 = s.velocity[0] ** 2 + s.velocity[1] ** 2
         return float(friction * np.sum(speed2 * weight) * s.previous_dt)
+
+    def interface_work(s):
+        """P Δt of the step that made ``s`` (after the removal; else 0)."""
+        if not released(s):
+            return 0.0
+        return model.interface_power(s.rho, s.psi, s.displacement, s.velocity) * s.previous_dt
 
     def suppression_energy(s):
         u2 = s.displacement[0] ** 2 + s.displacement[1] ** 2
@@ -170,13 +188,16 @@ def _add_relaxation(run: Run, p: dict):
 
     energy = "nN·µm" if geometry.axisymmetric else "nN·µm/µm"
     run.diagnostics = {**run.diagnostics, "strain_energy": strain_energy,
-                       "step_dissipation": dissipation,
+                       "step_dissipation": dissipation, "step_interface_work": interface_work,
                        "suppression_energy": suppression_energy}
     run.diagnostic_units = {
         **run.diagnostic_units,
         "strain_energy": (energy, "strain energy E_ε = ½∫σ:ε dV, every step"),
         "step_dissipation": (energy, "energy dissipated by the friction in the step that "
-                                     "ends here, ξ∫|Δu/Δt|² dV Δt"),
+                                     "ends here, ξ∫|Δu/Δt|² dV Δt (after the removal)"),
+        "step_interface_work": (energy, "work of the moving interfaces on the stored energy "
+                                        "in the step that ends here, P Δt (after the "
+                                        "removal)"),
         "suppression_energy": (energy, "energy of the outside suppression springs "
                                        "½∫γ(1 − h(ρ))|u|² dV"),
     }
@@ -229,6 +250,7 @@ def _relaxation_postprocess(run: Run, state, history, elapsed):
     after = np.nonzero(stage == release)[0]
     time = ds.time.values
     dissipated = np.full(time.shape, np.nan)
+    work = np.full(time.shape, np.nan)
     scalars = {}
     if after.size:
         start = after[0] - 1   # the last compressed equilibrium: the removal
@@ -236,9 +258,11 @@ def _relaxation_postprocess(run: Run, state, history, elapsed):
         since = time[released] - time[start]
         strain = ds.strain_energy.values[released]
         dissipated[released] = np.r_[0.0, np.cumsum(ds.step_dissipation.values[after])]
+        work[released] = np.r_[0.0, np.cumsum(ds.step_interface_work.values[after])]
         springs = ds.suppression_energy.values[released]
         stored = strain + springs
-        balance = (stored + dissipated[released]) / stored[0] - 1.0
+        identity = (stored + dissipated[released] - work[released]) / stored[0] - 1.0
+        literal = (strain + dissipated[released]) / strain[0] - 1.0
         scalars.update({
             "release_start": (float(time[start]), "s", "time at which the plates were "
                                                        "removed"),
@@ -246,10 +270,13 @@ def _relaxation_postprocess(run: Run, state, history, elapsed):
                                       "E_0: strain energy at the removal"),
             "initial_suppression_energy": (float(springs[0]), energy_unit,
                                            "energy of the outside springs at the removal"),
-            "energy_balance_error": (float(np.max(np.abs(balance))), "1",
-                                     "max over the relaxation of |E_ε + E_γ + D − (E_ε + "
-                                     "E_γ)(0)|/(E_ε + E_γ)(0), E_γ the outside springs' "
-                                     "energy"),
+            "energy_balance_error": (float(np.max(np.abs(identity))), "1",
+                                     "max over the relaxation of |E_ε + E_γ + D − W − (E_ε "
+                                     "+ E_γ)(0)|/(E_ε + E_γ)(0): E_γ the outside springs' "
+                                     "energy, W the interfaces' work"),
+            "strain_dissipation_balance_error": (float(np.max(np.abs(literal))), "1",
+                                                 "max over the relaxation of |E_ε + D − "
+                                                 "E_0|/E_0 (without E_γ and W)"),
         })
         try:
             decay = fit_exponential_decay(since, strain, rate_factor=2.0)
@@ -285,6 +312,9 @@ def _relaxation_postprocess(run: Run, state, history, elapsed):
     ds["dissipated_energy"] = ("time", dissipated, {
         "units": energy_unit, "long_name": "energy dissipated since the removal of the "
                                            "plates, ∫∫ξ|∂t u|² dV dt (NaN before)"})
+    ds["interface_work"] = ("time", work, {
+        "units": energy_unit, "long_name": "work of the moving interfaces on the stored "
+                                           "energy since the removal, ∫P dt (NaN before)"})
     for name, (value, unit, long_name) in scalars.items():
         ds[name] = ((), value, {"units": unit, "long_name": long_name})
     return ds
