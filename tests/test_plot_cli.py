@@ -33,6 +33,8 @@ SMALL = {
                                      interface_width=0.8, plate_clearance=0.5,
                                      geometry="plane-strain", max_compression=0.06,
                                      plate_velocity=2.5),
+    "micropipette": dict(grid=80, domain_size=40.0, cell_radius=10.0, interface_width=1.0,
+                         bead_radius=3.0, error_tolerance=0.0, pressure_ratio=0.1),
 }
 
 
@@ -329,7 +331,8 @@ def test_sweep_figure_shows_the_headline_scalar():
 
 @pytest.mark.parametrize("setup,panels", [("adhered-disk", 3), ("adhesion-pattern", 2),
                                           ("adhesion-failure", 2), ("plate-compression", 2),
-                                          ("viscoelastic-compression", 2)])
+                                          ("viscoelastic-compression", 2),
+                                          ("micropipette", 2)])
 def test_standard_figure_of_each_setup(results, setup, panels, tmp_path):
     assert set(plot.FIGURES) == set(SMALL)
     ds = results[setup]
@@ -516,7 +519,7 @@ def test_every_command_has_help(capsys):
 
 @pytest.mark.parametrize("argv,match", [
     (["run", "nope"], r"unknown set-up 'nope'; valid: adhered-disk, adhesion-failure, "
-                      r"adhesion-pattern, plate-compression"),
+                      r"adhesion-pattern, micropipette, plate-compression"),
     (["list", "nope"], r"valid: adhered-disk"),
     (["run", "adhered-disk", "--set", "nope=1"], r"valid: .*stiffness_ratio"),
     (["run", "plate-compression", "--set", "geometry=round"],

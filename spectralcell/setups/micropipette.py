@@ -2,8 +2,10 @@
 
 Axial symmetry only: the grid's first axis is r (mirrored), the second z;
 the pipette's axis is the z axis. A sphere (R_C = 15 µm) with a concentric
-nucleus (R_N = R_C (V_N/V_C)^(1/3) = 7.5 µm at V_N/V_C = 0.125) sits at the
-centre of the domain. The pipette is a rigid tube of inner radius R_p =
+nucleus (R_N = R_C (V_N/V_C)^(1/3) = 7.5 µm at V_N/V_C = 0.125) sits on
+the axis at z = ``cell_center`` (the layout from the bead's bottom to the
+tube's open top is centred in the periodic domain, with a gap of 2 × (3w +
+0.5 µm) across its boundary). The pipette is a rigid tube of inner radius R_p =
 ``pipette_radius_ratio`` · R_N (2/3 R_N = 5 µm) and wall thickness
 ``wall_thickness`` along +z, acting through the excluded-volume force of an
 :class:`~spectralcell.forces.Obstacle` (α = 6 kPa, as the plates of set-up
@@ -12,8 +14,18 @@ the inner rim, so the cell's cap protrudes R_C − z_m into the lumen before
 any suction. The opposite pole adheres to a rigid bead (radius
 ``bead_radius``, overlapping the cell by one interface width) through the
 spring :class:`~spectralcell.forces.BeadAdhesion` (Y_b = 5 nN/µm²). The
-lumen p(x) (|r| < R_p, z_m < z < top of the tube) carries the suction
+lumen p(x) (|r| < R_p, z_m − d < z < top of the tube) carries the suction
 :class:`~spectralcell.forces.Suction` F_p = ΔP p ∇h(ρ)/f(h(ρ)).
+
+The diffuse seal: the lumen begins d = ``lumen_depth`` · w (default 2w)
+below the mouth face. The cap protrudes only R_C − z_m (0.86 µm at the
+defaults, less after the walls' push) into the pipette, about one interface
+width, so with the lumen starting at z_m the cell's interface would be only
+partly inside it: the net suction −ΔP∫h(ρ)∇p dV would then be well below
+|ΔP| π R_p² and grow as the tongue enters (measured: 62 % of it at |ΔP|/E_C
+= 0.1 and 70 % at 0.2 on the test grid), making ΔL_p grow faster than ΔP.
+With d = 2w the plane where p rises lies inside the cell across the whole
+mouth and the net suction is |ΔP| π R_p² (within 4 %) from the start.
 
 Protocol: ``relax`` (against the walls, ΔP = 0, to equilibrium), then
 ``aspirate`` (:class:`~spectralcell.protocols.SetPressure` to ΔP =
@@ -91,8 +103,13 @@ PARAMETERS = {p.name: p for p in (
                   "mouth face (the diffuse seal: see the module notes)"),
     Parameter("domain_size", 64.0, "µm", 0.0, None, low_open=True,
               doc="side of the domain (r from −L/2 to L/2 mirrored, z from −L/2 to L/2)"),
-    Parameter("grid", 256, "1", 16, 8192, integer=True, doc="grid points per side"),
-    Parameter("interface_width", 0.5, "µm", 0.0, None, low_open=True, doc="w"),
+    # 128 points over 64 µm (Δ = 0.5 µm) hold w = 1 µm: `spectralcell run
+    # micropipette` takes ~45 s on two cores; MODEL.md's w = 0.5 µm needs
+    # grid = 256 (~4.5 min; ΔL_p within 1 %, docs/validation.md)
+    Parameter("grid", 128, "1", 16, 8192, integer=True,
+              doc="grid points per side (with interface_width = 0.5, MODEL.md: 256)"),
+    Parameter("interface_width", 1.0, "µm", 0.0, None, low_open=True,
+              doc="w (MODEL.md: 0.5 µm, with grid = 256)"),
     Parameter("dt", 0.01, "s", 0.0, 10.0, low_open=True,
               doc="largest time step (adaptive steps are shorter in fast transients)"),
     Parameter("relax_duration", 20.0, "s", 0.0, None, low_open=True,
