@@ -177,6 +177,9 @@ def test_relaxation_compresses_as_plate_compression_does(relaxation):
     np.testing.assert_array_equal(relaxation.compression.values, reference.compression.values)
     # the plates' faces stop at R_C (1 − max_compression) = 0.9 R_C
     assert float(relaxation.plate_face.min()) == pytest.approx(0.9 * 6.0, rel=1e-12)
+    # the v = 0 force at δ/(2R_C) <= 0.05, as the compression mode at v = 0 has it
+    below = np.nonzero(reference.compression.values <= 0.05)[0][-1]
+    assert float(relaxation.force_at_compression_limit) == reference.plate_force.values[below]
 
 
 def test_relaxation_time_scales_with_the_friction(relaxation):

@@ -83,7 +83,8 @@ PARAMETERS = {
                                       "are removed"),
     "plate_velocity": Parameter("plate_velocity", 0.5, "µm/s", 0.0, None,
                                 doc="speed of each plate towards the centre (0: "
-                                    "quasi-static steps; MODEL.md: 0.5 to 2.5)"),
+                                    "quasi-static steps; MODEL.md: 0.5 to 2.5; not used "
+                                    "in relaxation mode)"),
     "compression_limit": Parameter("compression_limit", 0.05, "1", 0.0, 0.5, low_open=True,
                                    doc="force_at_compression_limit is the force at the last "
                                        "time with δ/(2R_C) <= this"),
@@ -109,12 +110,14 @@ def viscoelastic_compression(**parameters) -> Run:
         ``max_compression``.
     """
     p = resolve_parameters(NAME, PARAMETERS, parameters)
-    if p["mode"] == "relaxation" and p["plate_velocity"] != 0:
-        if "plate_velocity" in parameters:
-            raise ValueError(f"plate_velocity = {p['plate_velocity']} µm/s with mode = "
-                             "'relaxation': the relaxation mode compresses quasi-statically "
-                             "(plate_velocity = 0); leave plate_velocity out or set it to 0")
-        p["plate_velocity"] = 0.0
+    # the relaxation mode compresses quasi-statically and does not use
+    # plate_velocity; a value set on purpose (not 0, not the default that a
+    # sweep or a rebuilt run passes along) is refused rather than ignored
+    default_velocity = PARAMETERS["plate_velocity"].default
+    if p["mode"] == "relaxation" and p["plate_velocity"] not in (0.0, default_velocity):
+        raise ValueError(f"plate_velocity = {p['plate_velocity']} µm/s with mode = "
+                         "'relaxation': the relaxation mode compresses quasi-statically "
+                         "and does not use plate_velocity; leave it out or set it to 0")
     if p["compression_limit"] > p["max_compression"]:
         raise ValueError(f"compression_limit = {p['compression_limit']} is above "
                          f"max_compression = {p['max_compression']}: the plates stop "
@@ -122,7 +125,7 @@ def viscoelastic_compression(**parameters) -> Run:
     run = _plates.plate_compression(**{k: v for k, v in p.items()
                                        if k in _plates.PARAMETERS})
     run.setup, run.parameters = NAME, p
-    velocity = p["plate_velocity"]
+    velocity = 0.0 if p["mode"] == "relaxation" else p["plate_velocity"]
     plates = plates_of(run.model)
     if velocity > 0:
         lowest = p["cell_radius"] * (1.0 - p["max_compression"])
@@ -226,6 +229,12 @@ def _postprocess(run: Run, state, history, elapsed):
                                         + ("" if run.model.geometry.axisymmetric
                                            else ", (F/L)·L")})
         time_of = "the last time"
+    return _force_at_limit(ds, compression, force, limit, time_of)
+
+
+def _force_at_limit(ds, compression, force, limit, time_of):
+    """Add ``force_at_compression_limit`` and ``compression_at_limit``: the
+    last point of the curve with δ/(2R_C) <= ``limit``."""
     below = np.nonzero(compression <= limit)[0]
     at = below[-1] if below.size else None
     scalars = {
@@ -243,6 +252,7 @@ def _postprocess(run: Run, state, history, elapsed):
 def _relaxation_postprocess(run: Run, state, history, elapsed):
     """The plate-compression dataset with the energies after the removal and
     their fits (see the module docstring)."""
+    p = run.parameters
     ds = _plates.postprocess(run, state, history, elapsed)
     energy_unit = ds.strain_energy.attrs["units"]
     stage = ds.stage.values
@@ -312,6 +322,9 @@ def _relaxation_postprocess(run: Run, state, history, elapsed):
     ds["dissipated_energy"] = ("time", dissipated, {
         "units": energy_unit, "long_name": "energy dissipated since the removal of the "
                                            "plates, ∫∫ξ|∂t u|² dV dt (NaN before)"})
+    if "plate_force" in ds:   # the quasi-static curve: its force at the limit (v = 0)
+        ds = _force_at_limit(ds, ds.compression.values, ds.plate_force.values,
+                             p["compression_limit"], "the last quasi-static step")
     ds["interface_work"] = ("time", work, {
         "units": energy_unit, "long_name": "work of the moving interfaces on the stored "
                                            "energy since the removal, ∫P dt (NaN before)"})
