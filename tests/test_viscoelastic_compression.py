@@ -115,7 +115,7 @@ def test_stopped_and_resumed_mid_motion_gives_the_same_numbers(tmp_path, monkeyp
 # -- relaxation mode ------------------------------------------------------------------------
 RELAX = dict(grid=64, domain_size=24.0, cell_radius=6.0, interface_width=0.8,
              plate_clearance=0.5, geometry="axisymmetric", mode="relaxation",
-             release_duration=0.6)
+             release_duration=0.6, compression_limit=0.1)
 
 
 @pytest.fixture(scope="module")
@@ -170,15 +170,18 @@ def test_relaxation_energies_decay_as_one_exponential_and_balance(relaxation):
 def test_relaxation_compresses_as_plate_compression_does(relaxation):
     """The quasi-static part is the plate-compression run to the same
     compression: same curve, same E_eff."""
-    keys = {k: v for k, v in RELAX.items() if k not in ("mode", "release_duration")}
+    keys = {k: v for k, v in RELAX.items()
+            if k not in ("mode", "release_duration", "compression_limit")}
     reference = sc.setups.plate_compression(**keys).execute(progress=False)
     np.testing.assert_array_equal(relaxation.plate_force.values, reference.plate_force.values)
     assert float(relaxation.effective_modulus) == float(reference.effective_modulus)
     np.testing.assert_array_equal(relaxation.compression.values, reference.compression.values)
     # the plates' faces stop at R_C (1 − max_compression) = 0.9 R_C
     assert float(relaxation.plate_face.min()) == pytest.approx(0.9 * 6.0, rel=1e-12)
-    # the v = 0 force at δ/(2R_C) <= 0.05, as the compression mode at v = 0 has it
-    below = np.nonzero(reference.compression.values <= 0.05)[0][-1]
+    # the v = 0 force at δ/(2R_C) <= compression_limit (0.1 here: the three steps of
+    # this small cell reach 0.055, 0.097, 0.139), as the compression mode at v = 0 has it
+    below = np.nonzero(reference.compression.values <= 0.1)[0][-1]
+    assert 0 < below < reference.compression.size - 1
     assert float(relaxation.force_at_compression_limit) == reference.plate_force.values[below]
 
 
