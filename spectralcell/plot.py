@@ -827,21 +827,22 @@ def _stage_end_snapshots(ds):
     return out
 
 
-def micropipette_figure(ds):
-    """Micropipette aspiration: ρ on the physical half-plane r ≥ 0 at the
-    end, the pipette's walls (grey), the ρ = ½ contours at the end of each
-    stage (before the suction, during it, at equilibrium), and the
-    aspiration length L_p against time."""
+def pipette_map(ds, ax=None, colorbar=True):
+    """ρ of a micropipette result on the physical half-plane r ≥ 0 at the
+    end, the pipette's walls (grey), and the ρ = ½ contours at the end of
+    each stage (before the suction, during it, at equilibrium); the ψ = ½
+    contour at the end dashed."""
     plt = _pyplot()
     from matplotlib.patches import Rectangle
 
+    if ax is None:
+        _, ax = plt.subplots(figsize=(6, 5.2), constrained_layout=True)
     p = _parameters(ds)["setup"]
-    fig, axes = plt.subplots(1, 2, figsize=(12, 5.2), constrained_layout=True)
-    ax = axes[0]
     r, z = ds["r"].values, ds["z"].values
     mesh = ax.pcolormesh(r, z, ds["rho"].values, shading="auto", cmap="Greys", vmin=0, vmax=1,
                          alpha=0.35)
-    fig.colorbar(mesh, ax=ax, label=label(ds["rho"], width=40))
+    if colorbar:
+        ax.figure.colorbar(mesh, ax=ax, label=label(ds["rho"], width=40))
     radius, mouth = float(ds["pipette_radius"]), float(ds["mouth_height"])
     top = float(ds["pipette_top_height"])
     ax.add_patch(Rectangle((radius, mouth), p.get("wall_thickness", 2.5), top - mouth,
@@ -863,9 +864,21 @@ def micropipette_figure(ds):
     ax.set_aspect("equal")
     ax.set_xlabel(label(ds["r"]))
     ax.set_ylabel(label(ds["z"]))
-    ax.legend(fontsize=7, loc="lower right")
+    ax.legend(fontsize=6, loc="upper right", framealpha=0.9)
     ax.set_title(f"R_p = {radius:.3g} µm, mouth at z_m = {mouth:.3g} µm; dashed: ψ = ½ at "
                  "the end", fontsize=9)
+    return ax
+
+
+def micropipette_figure(ds):
+    """Micropipette aspiration: ρ on the physical half-plane r ≥ 0 at the
+    end, the pipette's walls (grey), the ρ = ½ contours at the end of each
+    stage (before the suction, during it, at equilibrium), and the
+    aspiration length L_p against time."""
+    plt = _pyplot()
+    p = _parameters(ds)["setup"]
+    fig, axes = plt.subplots(1, 2, figsize=(12, 5.2), constrained_layout=True)
+    pipette_map(ds, ax=axes[0])
     time_series(ds, "aspiration_length", ax=axes[1])
     stage = ds["stage"].values
     for index in range(1, int(np.nanmax(stage)) + 1 if stage.size else 0):
