@@ -109,6 +109,14 @@ class Fields:
 
 
 @dataclass
+class InterfaceFields:
+    """ρ and ∇ρ only (:meth:`Model.interface_fields`)."""
+
+    rho: np.ndarray
+    grad_rho: np.ndarray
+
+
+@dataclass
 class Mechanics:
     """Coefficient fields of the mechanics for frozen phase fields.
 
@@ -349,6 +357,17 @@ class Model:
         out = vector_hat if overwrite else vector_hat.copy()
         kernels.reference_inverse(out, self._kxd, self._kyd, mass + k_ref, lam_ref, mu_ref)
         return out
+
+    def interface_fields(self, rho) -> "InterfaceFields":
+        """ρ and its spectral gradient ∇ρ (3 FFTs): what the obstacle and
+        suction forces need of the phase fields, for diagnostics that
+        evaluate them on a state (cheaper than :meth:`fields`)."""
+        grid = self.grid
+        rho = np.ascontiguousarray(rho, dtype=float)
+        rho_hat = self.fft.forward(rho)
+        gradient = np.stack([self.fft.inverse(1j * grid.kx_derivative * rho_hat),
+                             self.fft.inverse(1j * grid.ky_derivative * rho_hat)])
+        return InterfaceFields(rho, gradient)
 
     # -- diagnostics on the model ------------------------------------------
     def stress_trace(self, rho, psi, displacement):

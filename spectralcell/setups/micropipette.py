@@ -241,7 +241,7 @@ def micropipette(**parameters) -> Run:
     column = grid.shape[1] // 2
 
     def interface(s):
-        return _interface_fields(model, s.rho)
+        return model.interface_fields(s.rho)
 
     series = {
         "aspiration_length": lambda s: aspiration_length(s.rho, grid, mouth, column),
@@ -298,22 +298,6 @@ def tip_height(coordinate, profile, level=0.5):
                        for v in (values[i], values[i + 1], level))
     t = (q0 - q_level) / (q0 - q1)
     return float(coordinate[i] + t * (coordinate[i + 1] - coordinate[i]))
-
-
-class _RhoFields:
-    """What the walls' and the suction's forces need of the phase fields."""
-
-    def __init__(self, rho, grad_rho):
-        self.rho, self.grad_rho = rho, grad_rho
-
-
-def _interface_fields(model, rho):
-    """ρ and its spectral gradient (3 FFTs)."""
-    grid = model.grid
-    rho_hat = model.fft.forward(np.ascontiguousarray(rho))
-    gradient = np.stack([model.fft.inverse(1j * grid.kx_derivative * rho_hat),
-                         model.fft.inverse(1j * grid.ky_derivative * rho_hat)])
-    return _RhoFields(rho, gradient)
 
 
 def postprocess(run: Run, state, history, elapsed) -> xr.Dataset:

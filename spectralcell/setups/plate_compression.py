@@ -203,7 +203,7 @@ def plate_compression(**parameters) -> Run:
     force_name = "upper_plate_force" if geometry.axisymmetric else "upper_plate_force_per_length"
 
     def plate_force(s):
-        return plates.plate_force(_interface_fields(model, s.rho), weight)
+        return plates.plate_force(model.interface_fields(s.rho), weight)
 
     series = {
         "plate_position": lambda s: plates.half_gap,
@@ -221,22 +221,6 @@ def plate_compression(**parameters) -> Run:
     run.initial_height = diagnostics.cell_height(rho, grid)
     run.contact_radius = semi_wide ** 2 / semi_high   # radius of curvature at the poles
     return run
-
-
-class _RhoFields:
-    """What the plates' force needs of the phase fields: ρ and ∇ρ."""
-
-    def __init__(self, rho, grad_rho):
-        self.rho, self.grad_rho = rho, grad_rho
-
-
-def _interface_fields(model, rho):
-    """ρ and its spectral gradient (3 FFTs: cheaper than Model.fields)."""
-    grid = model.grid
-    rho_hat = model.fft.forward(np.ascontiguousarray(rho))
-    gradient = np.stack([model.fft.inverse(1j * grid.kx_derivative * rho_hat),
-                         model.fft.inverse(1j * grid.ky_derivative * rho_hat)])
-    return _RhoFields(rho, gradient)
 
 
 def postprocess(run: Run, state, history, elapsed, curve: bool = True) -> xr.Dataset:
