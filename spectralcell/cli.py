@@ -178,6 +178,7 @@ def _execute(call, out, png, args) -> int:
                  "invagination_depth_top", "invagination_depth_left",
                  "invagination_depth_right", "relaxation_time", "plateau",
                  "effective_modulus", "fit_r_squared", "force_at_compression_limit",
+                 "effective_viscosity", "energy_balance_error",
                  "aspiration_length_increase", "calibrated_wall_factor",
                  "steps", "wall_time"):
         if name in dataset:

@@ -39,7 +39,8 @@ REGISTRY = {
     _viscoelastic_compression.NAME: (_viscoelastic_compression.viscoelastic_compression,
                                      _viscoelastic_compression.PARAMETERS,
                                      "MODEL.md set-up 6: the sphere of 4 between plates at a "
-                                     "constant velocity, force against compression in time"),
+                                     "constant velocity, force against compression in time; "
+                                     "mode=relaxation: remove the plates, energies, τ_R, η_eff"),
     _micropipette.NAME: (_micropipette.micropipette, _micropipette.PARAMETERS,
                          "MODEL.md set-up 7: micropipette aspiration of a sphere held by a "
                          "bead; aspiration length and Theret's modulus"),
