@@ -102,19 +102,34 @@ def compression_figures(args, relaxation, compression):
     fig, ax = plt.subplots(figsize=(5.5, 4.2))
     table = {}
     for ratio in args.ratios:
-        forces = [float(relaxation.force_at_compression_limit.sel(stiffness_ratio=ratio))]
-        forces += [float(compression.force_at_compression_limit.sel(
+        moving = [float(compression.force_at_compression_limit.sel(
             stiffness_ratio=ratio, plate_velocity=v)) for v in VELOCITIES]
-        table[ratio] = forces
-        ax.plot([0.0] + VELOCITIES, forces, "o-", label=f"$E_N/E_C$ = {ratio:g}")
+        reached = float(compression.compression_at_limit.sel(stiffness_ratio=ratio).mean())
+        # v = 0: MODEL.md's "last time with δ/(2R_C) <= 0.05" is the last quasi-static
+        # step, one grid spacing of plate travel (Δδ/(2R_C) ≈ 0.02 at 128²) short of
+        # 0.05; the curve interpolated at the compression the moving plates reached
+        # compares like with like
+        static = _point(relaxation, stiffness_ratio=ratio)
+        literal = float(relaxation.force_at_compression_limit.sel(stiffness_ratio=ratio))
+        interpolated = float(np.interp(reached, static.compression.values,
+                                       static.plate_force.values))
+        line, = ax.plot([0.0] + VELOCITIES, [interpolated] + moving, "o-",
+                        label=f"$E_N/E_C$ = {ratio:g}")
+        ax.plot([0.0], [literal], "o", mfc="none", color=line.get_color())
+        table[f"{ratio:g}"] = {
+            "0 (last quasi-static step)": literal,
+            "0 (curve at the moving runs' compression)": interpolated,
+            "compression_at_limit (v > 0, mean)": reached,
+            **{f"{v:g}": f for v, f in zip(VELOCITIES, moving)}}
     ax.set_xlabel("plate velocity v [µm/s]")
     ax.set_ylabel("force at the last δ/(2$R_C$) ≤ 0.05 [nN]")
+    ax.set_title("v = 0: open, the last quasi-static step; filled, the curve at "
+                 "the moving runs' δ", fontsize=8)
     ax.legend(fontsize=8)
     fig.tight_layout()
     fig.savefig(args.out / "viscoelastic-compression_force-velocity.png", dpi=130)
     plt.close(fig)
-    return {f"{ratio:g}": dict(zip(["0"] + [f"{v:g}" for v in VELOCITIES], forces))
-            for ratio, forces in table.items()}
+    return table
 
 
 def relaxation_outputs(args, relaxation):

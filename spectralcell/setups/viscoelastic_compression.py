@@ -49,10 +49,12 @@ the removal) with their R², ``relaxation_time`` τ_R the mean of the two,
   zero for the exact dynamics and measures the time discretisation;
 * ``strain_dissipation_balance_error``, MODEL.md's E_ε + D = E_0 taken
   literally: max |E_ε + D − E_0|/E_0. It misses E_γ(0) and W, which are
-  diffuse-interface effects: the compressed cell's displacement reaches a
-  few interface widths beyond its ρ = ½ contour, where only the springs
-  hold it, and the interface moves while strained. Both shrink with
-  w/R_C (docs/validation.md has the numbers).
+  diffuse-interface effects: the compressed cell's displacement reaches
+  beyond its ρ = ½ contour into the interface's tail, where the weak
+  springs (the length sqrt(h(ρ)E/γ) over which they hold u is microns
+  even where h(ρ) is 10⁻²) store 16–23 % of E_ε at MODEL.md's γ, and the
+  interface moves while strained (W, 1–2 %). docs/validation.md has the
+  numbers.
 
 Dissipation and interface work are evaluated only after the removal.
 """
