@@ -428,6 +428,15 @@ class Stepper:
                            "cortical_tension" else "")
             self._warned_limit = True
         dt = min(state.dt or numerics.dt, numerics.dt, limit)
+        history_known = state.velocity is not None and state.previous_dt > 0
+        if numerics.adaptive and numerics.error_tolerance > 0 and not history_known:
+            # the first step of a run, or after a stage changed the forces, has
+            # no error estimate (that needs the previous increment) while the
+            # velocity jumps: start it at Δt·sqrt(tol) and let the error control
+            # grow the steps from there. (Taken at the last step length of the
+            # stage before, it lost ~1 % of the stored energy to backward
+            # Euler's numerical dissipation after a removal of the plates.)
+            dt = min(dt, numerics.dt * math.sqrt(numerics.error_tolerance))
         if dt_limit is not None:
             dt = min(dt, dt_limit)
         ffts = self.ffts_per_step
@@ -447,7 +456,6 @@ class Stepper:
         rejected, iterations = 0, 0
         # an inner solve need not go below a tenth of the equilibrium tolerance
         floor = 0.1 * numerics.equilibrium_tolerance * math.sqrt(drive_sq) if drive_sq else 0.0
-        history_known = state.velocity is not None and state.previous_dt > 0
         second_order = (numerics.time_order == 2 and history_known
                         and self.scheme.name == "implicit-pcg")
         error_control = numerics.adaptive and numerics.error_tolerance > 0 and history_known

@@ -148,12 +148,14 @@ def test_relaxation_energies_decay_as_one_exponential_and_balance(relaxation):
     total = strain + springs + dissipated - work
     assert np.max(np.abs(total / total[0] - 1)) == pytest.approx(
         float(ds.energy_balance_error), rel=1e-12)
-    # the time discretisation at error_tolerance 3e-5 (1.3 % at 3e-6; docs/validation.md)
-    assert float(ds.energy_balance_error) < 0.015
-    # each of the two diffuse-interface terms matters at this coarse size (w/R_C = 0.13):
-    # without the springs' energy the balance is off by their share, without W by ~1.5 %
+    # 5·10⁻⁴ measured (the inner solve to 10⁻³, the first step after the removal short)
+    assert float(ds.energy_balance_error) < 2e-3
+    # each of the two diffuse-interface terms matters at this coarse size: without
+    # the springs' energy the balance is off by their share, without W by 1.4 %
     assert float(ds.strain_dissipation_balance_error) > 0.1
-    assert np.max(np.abs((strain + springs + dissipated) / total[0] - 1)) > 0.02
+    assert np.max(np.abs((strain + springs + dissipated) / total[0] - 1)) > 0.01
+    # the relaxation's inner solve is tight enough for the bookkeeping, and it is saved
+    assert sc.io.parameters_of(ds)["numerics"]["cg_tolerance"] == 1e-3
     assert 0.1 < float(ds.initial_suppression_energy) / strain[0] < 0.3
     # the two fits agree on τ_R, and the strain-energy fit starts near the measured E_0
     tau_strain, tau_dissipated = (float(ds.relaxation_time_strain),
@@ -169,10 +171,18 @@ def test_relaxation_energies_decay_as_one_exponential_and_balance(relaxation):
 
 def test_relaxation_compresses_as_plate_compression_does(relaxation):
     """The quasi-static part is the plate-compression run to the same
-    compression: same curve, same E_eff."""
+    compression (with the relaxation mode's tighter inner solve): same curve,
+    same E_eff."""
+    import dataclasses
+
+    from spectralcell.setups.viscoelastic_compression import RELAXATION_CG_TOLERANCE
+
     keys = {k: v for k, v in RELAX.items()
             if k not in ("mode", "release_duration", "compression_limit")}
-    reference = sc.setups.plate_compression(**keys).execute(progress=False)
+    run = sc.setups.plate_compression(**keys)
+    run.stepper.numerics = dataclasses.replace(run.stepper.numerics,
+                                               cg_tolerance=RELAXATION_CG_TOLERANCE)
+    reference = run.execute(progress=False)
     np.testing.assert_array_equal(relaxation.plate_force.values, reference.plate_force.values)
     assert float(relaxation.effective_modulus) == float(reference.effective_modulus)
     np.testing.assert_array_equal(relaxation.compression.values, reference.compression.values)

@@ -46,7 +46,9 @@ the removal) with their R², ``relaxation_time`` τ_R the mean of the two,
 
 * ``energy_balance_error``, the model's energy identity: max over the
   relaxation of |E_ε + E_γ + D − W − (E_ε + E_γ)(0)|/(E_ε + E_γ)(0). It is
-  zero for the exact dynamics and measures the time discretisation;
+  zero for the exact dynamics; the run solves each step's force balance to
+  ``RELAXATION_CG_TOLERANCE`` (10⁻³; the default 3·10⁻² of the other runs
+  leaves a drift of 1–2 %), and then it is about 5·10⁻⁴;
 * ``strain_dissipation_balance_error``, MODEL.md's E_ε + D = E_0 taken
   literally: max |E_ε + D − E_0|/E_0. It misses E_γ(0) and W, which are
   diffuse-interface effects: the compressed cell's displacement reaches
@@ -60,6 +62,8 @@ Dissipation and interface work are evaluated only after the removal.
 """
 
 from __future__ import annotations
+
+import dataclasses
 
 import numpy as np
 
@@ -155,8 +159,16 @@ def viscoelastic_compression(**parameters) -> Run:
 RELEASE = "release"
 
 
+#: inner-solve tolerance of the relaxation mode: the energy bookkeeping needs
+#: the step's force balance to 10⁻³ (the default 3·10⁻² left a drift of 1–2 %
+#: of E_0 in E_ε + E_γ + D − W; 10⁻³ and 10⁻⁶ both close it to 4·10⁻⁴)
+RELAXATION_CG_TOLERANCE = 1e-3
+
+
 def _add_relaxation(run: Run, p: dict):
     """Append the release stage and the energy diagnostics to a quasi-static run."""
+    run.stepper.numerics = dataclasses.replace(run.stepper.numerics,
+                                               cg_tolerance=RELAXATION_CG_TOLERANCE)
     model = run.model
     grid, geometry, cell = model.grid, model.geometry, model.cell
     weight = geometry.volume_weight(grid)
