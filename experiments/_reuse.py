@@ -1,11 +1,12 @@
-"""What the experiment scripts share: running a case, or reusing its stored
-result (``--reuse``)."""
+"""What the experiment scripts share: running a case or reusing its stored
+result (``--reuse``), the common arguments, and a sweep point's dataset."""
 
 from __future__ import annotations
 
 import json
 import logging
 import time
+from pathlib import Path
 
 import xarray as xr
 
@@ -40,3 +41,29 @@ def run_or_reuse(path, setup, parameters: dict, name: str, args):
     start = time.perf_counter()
     ds = setup(**parameters).execute(progress=args.progress, out=path, overwrite=True)
     return ds, time.perf_counter() - start
+
+
+def add_common_arguments(parser, out: str):
+    """``--out`` (default ``out``), ``--progress`` and ``--set NAME=VALUE ...``."""
+    parser.add_argument("--out", type=Path, default=Path(out))
+    parser.add_argument("--progress", action="store_true")
+    parser.add_argument("--set", nargs="*", default=[], metavar="NAME=VALUE",
+                        help="further set-up parameters (numbers), e.g. for a small smoke run")
+
+
+def finish_arguments(args):
+    """Parse ``--set`` into numbers, start the log, make ``--out``."""
+    args.set = {k: float(v) for k, v in (item.split("=", 1) for item in args.set)}
+    logging.basicConfig(level=logging.INFO, format="%(asctime)s %(message)s",
+                        datefmt="%H:%M:%S")
+    args.out.mkdir(parents=True, exist_ok=True)
+    return args
+
+
+def sweep_point(sweep_ds, **where):
+    """The full dataset of one point of a combined sweep dataset (its point
+    file, whose name in ``point_file`` is relative to the sweep's directory,
+    kept by the scripts in the ``sweep_directory`` attribute)."""
+    path = Path(sweep_ds.attrs["sweep_directory"]) / str(sweep_ds.point_file.sel(**where).values)
+    with xr.open_dataset(path) as ds:
+        return ds.load()

@@ -37,11 +37,9 @@ import argparse
 import json
 import logging
 import time
-from pathlib import Path
-
-import xarray as xr
 
 import spectralcell as sc
+from _reuse import add_common_arguments, finish_arguments, sweep_point
 from spectralcell.plot import _pyplot, pipette_map
 
 logger = logging.getLogger("micropipette")
@@ -68,12 +66,6 @@ def run_case(case, args):
     return ds, wall
 
 
-def _point(sweep_ds, **where):
-    path = Path(sweep_ds.attrs["sweep_directory"]) / str(sweep_ds.point_file.sel(**where).values)
-    with xr.open_dataset(path) as ds:
-        return ds.load()
-
-
 def main(argv=None):
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     parser.add_argument("--grid", type=int, default=128)
@@ -81,17 +73,10 @@ def main(argv=None):
     parser.add_argument("--cases", nargs="+", default=list(CASES), choices=list(CASES))
     parser.add_argument("--snapshot-ratios", type=float, nargs="+", default=[1.0, 2.0, 10.0])
     parser.add_argument("--workers", type=int, default=2)
-    parser.add_argument("--out", type=Path, default=Path("results/micropipette"))
-    parser.add_argument("--progress", action="store_true")
-    parser.add_argument("--set", nargs="*", default=[], metavar="NAME=VALUE",
-                        help="further set-up parameters (numbers), e.g. for a small smoke run")
-    args = parser.parse_args(argv)
-    args.set = {k: float(v) for k, v in (item.split("=", 1) for item in args.set)}
+    add_common_arguments(parser, "results/micropipette")
+    args = finish_arguments(parser.parse_args(argv))
     if 1.0 not in args.ratios:
         parser.error("--ratios must include 1: the homogeneous cell calibrates ζ")
-    logging.basicConfig(level=logging.INFO, format="%(asctime)s %(message)s",
-                        datefmt="%H:%M:%S")
-    args.out.mkdir(parents=True, exist_ok=True)
     results, timing = {}, {}
     for case in args.cases:
         results[case], timing[case] = run_case(case, args)
@@ -99,10 +84,10 @@ def main(argv=None):
 
     if "base" in results:
         ratios = [r for r in args.snapshot_ratios if r in args.ratios]
-        fig, axes = plt.subplots(1, len(ratios), figsize=(5.2 * len(ratios), 5.4),
+        fig, axes = plt.subplots(1, len(ratios), figsize=(4.4 * len(ratios), 6.2),
                                  squeeze=False, constrained_layout=True)
         for ax, ratio in zip(axes[0], ratios):
-            ds = _point(results["base"], stiffness_ratio=ratio)
+            ds = sweep_point(results["base"], stiffness_ratio=ratio)
             pipette_map(ds, ax=ax, colorbar=False)
             ax.set_title(f"$E_N/E_C$ = {ratio:g}: ΔL_p = "
                          f"{float(ds.aspiration_length_increase):.3g} µm", fontsize=9)

@@ -27,12 +27,11 @@ from __future__ import annotations
 import argparse
 import json
 import logging
-from pathlib import Path
 
 import numpy as np
 
 import spectralcell as sc
-from _reuse import run_or_reuse
+from _reuse import add_common_arguments, finish_arguments, run_or_reuse
 from spectralcell import fits
 from spectralcell.plot import _pyplot, field_map
 
@@ -77,20 +76,13 @@ def _fit_curve(ds, geometry, radius, nu):
 def main(argv=None):
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     parser.add_argument("--grid", type=int, default=256)
-    parser.add_argument("--out", type=Path, default=Path("results/plates"))
     parser.add_argument("--ratios", type=float, nargs="+", default=[1.0, 2.0, 10.0])
     parser.add_argument("--fractions", type=float, nargs="+", default=[0.125])
     parser.add_argument("--geometries", nargs="+", default=["axisymmetric", "plane-strain"])
     parser.add_argument("--map-ratios", type=float, nargs="+", default=[2.0, 10.0])
     parser.add_argument("--reuse", action="store_true", help="reuse results of equal parameters")
-    parser.add_argument("--progress", action="store_true")
-    parser.add_argument("--set", nargs="*", default=[], metavar="NAME=VALUE",
-                        help="further set-up parameters (numbers), e.g. for a small smoke run")
-    args = parser.parse_args(argv)
-    args.set = {k: float(v) for k, v in (item.split("=", 1) for item in args.set)}
-    logging.basicConfig(level=logging.INFO, format="%(asctime)s %(message)s",
-                        datefmt="%H:%M:%S")
-    args.out.mkdir(parents=True, exist_ok=True)
+    add_common_arguments(parser, "results/plates")
+    args = finish_arguments(parser.parse_args(argv))
     results = {}
     for geometry in args.geometries:
         for fraction in args.fractions:

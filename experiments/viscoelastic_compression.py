@@ -32,12 +32,10 @@ import argparse
 import json
 import logging
 import time
-from pathlib import Path
 
 import numpy as np
-import xarray as xr
-
 import spectralcell as sc
+from _reuse import add_common_arguments, finish_arguments, sweep_point
 from spectralcell.plot import _pyplot, energy_relaxation
 
 logger = logging.getLogger("viscoelastic_compression")
@@ -69,25 +67,17 @@ def compression_sweep(args):
     return ds, time.perf_counter() - start
 
 
-def _point(sweep_ds, **where):
-    """The point file of one sweep point, opened (all its variables); the
-    file names in ``point_file`` are relative to the sweep's directory."""
-    path = Path(sweep_ds.attrs["sweep_directory"]) / str(sweep_ds.point_file.sel(**where).values)
-    with xr.open_dataset(path) as ds:
-        return ds.load()
-
-
 def compression_figures(args, relaxation, compression):
     plt = _pyplot()
     colours = plt.get_cmap("viridis")(np.linspace(0, 0.9, len(VELOCITIES) + 1))
     ratios = [r for r in args.curve_ratios if r in args.ratios]
     fig, axes = plt.subplots(1, len(ratios), figsize=(6 * len(ratios), 4.5), squeeze=False)
     for ax, ratio in zip(axes[0], ratios):
-        static = _point(relaxation, stiffness_ratio=ratio)
+        static = sweep_point(relaxation, stiffness_ratio=ratio)
         ax.plot(static.compression, static.plate_force, "o-", ms=3, color=colours[0],
                 label="v = 0 (quasi-static)")
         for colour, velocity in zip(colours[1:], VELOCITIES):
-            moving = _point(compression, stiffness_ratio=ratio, plate_velocity=velocity)
+            moving = sweep_point(compression, stiffness_ratio=ratio, plate_velocity=velocity)
             ax.plot(moving.compression, moving.plate_force, color=colour,
                     label=f"v = {velocity:g} µm/s")
         ax.axvline(0.05, color="0.6", lw=0.8)
@@ -109,7 +99,7 @@ def compression_figures(args, relaxation, compression):
         # step, one grid spacing of plate travel (Δδ/(2R_C) ≈ 0.02 at 128²) short of
         # 0.05; the curve interpolated at the compression the moving plates reached
         # compares like with like
-        static = _point(relaxation, stiffness_ratio=ratio)
+        static = sweep_point(relaxation, stiffness_ratio=ratio)
         literal = float(relaxation.force_at_compression_limit.sel(stiffness_ratio=ratio))
         interpolated = float(np.interp(reached, static.compression.values,
                                        static.plate_force.values))
@@ -138,7 +128,7 @@ def relaxation_outputs(args, relaxation):
                              squeeze=False)
     rows = []
     for ax, ratio in zip(axes[0], args.ratios):
-        ds = _point(relaxation, stiffness_ratio=ratio)
+        ds = sweep_point(relaxation, stiffness_ratio=ratio)
         energy_relaxation(ds, ax=ax)
         ax.set_title(f"$E_N/E_C$ = {ratio:g}: " + ax.get_title(), fontsize=8)
         row = {"stiffness_ratio": ratio, "wall_time_s": float(ds.wall_time),
@@ -180,15 +170,8 @@ def main(argv=None):
     parser.add_argument("--curve-ratios", type=float, nargs="+", default=[2.0, 10.0])
     parser.add_argument("--release-duration", type=float, default=1.0)
     parser.add_argument("--workers", type=int, default=2)
-    parser.add_argument("--out", type=Path, default=Path("results/viscoelastic"))
-    parser.add_argument("--progress", action="store_true")
-    parser.add_argument("--set", nargs="*", default=[], metavar="NAME=VALUE",
-                        help="further set-up parameters (numbers), e.g. for a small smoke run")
-    args = parser.parse_args(argv)
-    args.set = {k: float(v) for k, v in (item.split("=", 1) for item in args.set)}
-    logging.basicConfig(level=logging.INFO, format="%(asctime)s %(message)s",
-                        datefmt="%H:%M:%S")
-    args.out.mkdir(parents=True, exist_ok=True)
+    add_common_arguments(parser, "results/viscoelastic")
+    args = finish_arguments(parser.parse_args(argv))
     timing = {}
     relaxation, timing["relaxation_sweep_s"] = relaxation_sweep(args)
     summary = {"grid": args.grid, "interface_width": args.width}

@@ -21,6 +21,18 @@ def _r_squared(observed, predicted):
     return float(1.0 - residual / total) if total > 0 else float("nan")
 
 
+def _time_series(time, values):
+    """The finite (time, value) points as float arrays; ValueError unless
+    there are at least three of equal shape."""
+    time = np.asarray(time, dtype=float)
+    values = np.asarray(values, dtype=float)
+    if time.shape != values.shape or time.size < 3:
+        raise ValueError(f"need at least three (time, value) points of equal shape, got "
+                         f"{time.shape} and {values.shape}")
+    finite = np.isfinite(time) & np.isfinite(values)
+    return time[finite], values[finite]
+
+
 def fit_kelvin_voigt(time, values) -> dict:
     """Fit ``values(time) = u_max [1 − exp(−t/τ_R)]`` (t from the start of the
     relaxation, s).
@@ -31,13 +43,7 @@ def fit_kelvin_voigt(time, values) -> dict:
 
     Raises ValueError for fewer than three points or a curve without change.
     """
-    time = np.asarray(time, dtype=float)
-    values = np.asarray(values, dtype=float)
-    if time.shape != values.shape or time.size < 3:
-        raise ValueError(f"need at least three (time, value) points of equal shape, got "
-                         f"{time.shape} and {values.shape}")
-    finite = np.isfinite(time) & np.isfinite(values)
-    time, values = time[finite], values[finite]
+    time, values = _time_series(time, values)
     last = values[-1]
     if last == 0 or not np.any(values != values[0]):
         raise ValueError("the curve does not change: nothing to fit")
@@ -69,13 +75,7 @@ def fit_exponential_decay(time, values, rate_factor: float = 1.0) -> dict:
     Raises ValueError for fewer than three points or a curve that does not
     decay.
     """
-    time = np.asarray(time, dtype=float)
-    values = np.asarray(values, dtype=float)
-    if time.shape != values.shape or time.size < 3:
-        raise ValueError(f"need at least three (time, value) points of equal shape, got "
-                         f"{time.shape} and {values.shape}")
-    finite = np.isfinite(time) & np.isfinite(values)
-    time, values = time[finite], values[finite]
+    time, values = _time_series(time, values)
     first = values[0]
     if first == 0 or not abs(values[-1]) < abs(first):
         raise ValueError("the curve does not decay: nothing to fit")

@@ -864,7 +864,7 @@ def pipette_map(ds, ax=None, colorbar=True):
     ax.set_aspect("equal")
     ax.set_xlabel(label(ds["r"]))
     ax.set_ylabel(label(ds["z"]))
-    ax.legend(fontsize=6, loc="upper right", framealpha=0.9)
+    ax.legend(fontsize=6, loc="upper center", bbox_to_anchor=(0.5, -0.1))
     ax.set_title(f"R_p = {radius:.3g} µm, mouth at z_m = {mouth:.3g} µm; dashed: ψ = ½ at "
                  "the end", fontsize=9)
     return ax
