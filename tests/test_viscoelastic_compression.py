@@ -229,3 +229,34 @@ def test_relaxation_figure_draws_the_energies_and_their_fits(relaxation):
                                ds.strain_energy.values[released] / stored)
     assert any("τ_R" in label for label in labels)
     plot._pyplot().close(fig)
+
+
+def test_relaxation_stopped_after_the_removal_and_resumed_gives_the_same_energies(
+        relaxation, tmp_path, monkeypatch):
+    """The energies are functions of the recorded states only: a run stopped
+    50 steps after the removal and resumed from its checkpoint has the same
+    strain, dissipated and interface energies, bit for bit."""
+    from spectralcell.protocols import plates_of
+    from spectralcell.stepping import Stepper
+    from spectralcell.streaming import Schedule
+
+    real, released = Stepper.step, []
+
+    def step(self, *args, **kwargs):
+        if plates_of(self.model).strength == 0:
+            released.append(1)
+            if len(released) == 50:
+                raise KeyboardInterrupt
+        return real(self, *args, **kwargs)
+
+    monkeypatch.setattr(Stepper, "step", step)
+    with pytest.raises(KeyboardInterrupt):
+        sc.setups.viscoelastic_compression(**RELAX).execute(
+            progress=False, out=tmp_path / "r.nc", checkpoints=Schedule(steps=20))
+    monkeypatch.setattr(Stepper, "step", real)
+    resumed = sc.setups.resume(tmp_path / "r.nc", progress=False)
+    for name in ("strain_energy", "dissipated_energy", "interface_work", "suppression_energy",
+                 "u_r", "rho"):
+        np.testing.assert_array_equal(resumed[name].values, relaxation[name].values)
+    for name in ("relaxation_time", "energy_balance_error", "effective_viscosity"):
+        assert float(resumed[name]) == float(relaxation[name])
