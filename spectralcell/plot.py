@@ -833,7 +833,7 @@ def pipette_map(ds, ax=None, colorbar=True):
     each stage (before the suction, during it, at equilibrium); the ψ = ½
     contour at the end dashed."""
     plt = _pyplot()
-    from matplotlib.patches import Rectangle
+    from matplotlib.patches import Circle, Rectangle
 
     if ax is None:
         _, ax = plt.subplots(figsize=(6, 5.2), constrained_layout=True)
@@ -847,6 +847,10 @@ def pipette_map(ds, ax=None, colorbar=True):
     top = float(ds["pipette_top_height"])
     ax.add_patch(Rectangle((radius, mouth), p.get("wall_thickness", 2.5), top - mouth,
                            color="0.45", zorder=3, label="pipette wall"))
+    bead = _parameters(ds).get("forces", {}).get("bead_adhesion", {})
+    if "bead_center" in bead and "bead_radius" in bead:
+        ax.add_patch(Circle((0.0, bead["bead_center"]), bead["bead_radius"], color="0.7",
+                            zorder=2, label="bead"))
     colours = iter(("tab:blue", "tab:orange", "tab:green", "tab:red", "tab:purple"))
     for name, index in _stage_end_snapshots(ds):
         rho = ds["rho_snapshot"].isel(snapshot=index).values
@@ -860,7 +864,10 @@ def pipette_map(ds, ax=None, colorbar=True):
     cell = p.get("cell_radius", 15.0)
     center = float(ds["cell_center"]) if "cell_center" in ds else 0.0
     ax.set_xlim(0, 1.3 * cell)
-    ax.set_ylim(max(float(z.min()), center - 1.3 * cell), top)
+    bottom = center - 1.3 * cell
+    if "bead_center" in bead and "bead_radius" in bead:
+        bottom = min(bottom, bead["bead_center"] - bead["bead_radius"] - 0.5)
+    ax.set_ylim(max(float(z.min()), bottom), top)
     ax.set_aspect("equal")
     ax.set_xlabel(label(ds["r"]))
     ax.set_ylabel(label(ds["z"]))
