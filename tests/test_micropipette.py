@@ -310,6 +310,12 @@ def test_figure_draws_the_walls_the_stage_contours_and_the_length(base, tmp_path
     assert len(walls) == 1
     assert walls[0].get_x() == pytest.approx(float(base.pipette_radius))
     assert walls[0].get_y() == pytest.approx(float(base.mouth_height))
+    # the bead, where the set-up put it (its saved parameters), and in view
+    bead = [p for p in ax.patches if p.get_label() == "bead"]
+    saved = sc.io.parameters_of(base)["forces"]["bead_adhesion"]
+    assert len(bead) == 1 and bead[0].get_radius() == saved["bead_radius"]
+    assert bead[0].center == (0.0, saved["bead_center"])
+    assert ax.get_ylim()[0] <= saved["bead_center"] - saved["bead_radius"]
     labels = [text.get_text() for text in ax.get_legend().get_texts()]
     assert any("end of relax" in t for t in labels)
     assert any("end of aspirate (" in t for t in labels)
