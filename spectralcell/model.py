@@ -441,10 +441,14 @@ class Model:
 
         (the first part is ∫ (∂W/∂ε : ε̇ + γ(1 − h)u·u̇) = −∫(∇·σ + F_tot)·u̇
         after an integration by parts on the periodic grid, with no other
-        force). Here ∂t φ is taken as the advection −v·∇φ by the material
-        velocity ``velocity`` (the relaxation terms vanish on the
-        equilibrium tanh profile), so P is first-order in how far the
-        profiles are from it. Eleven FFTs.
+        force). ∂t φ is the right-hand side of the phase-field equation at
+        the state, D n·H·n − c g'(φ) − v·∇φ (the form the stepper
+        integrates), with v = ``velocity``, the material velocity of the
+        step that made the state; P Δt then agrees with the exact change of
+        the stored energy over a step at fixed u, 𝓔(u⁺; ρ⁺, ψ⁺) − 𝓔(u⁺; ρ,
+        ψ), to 10⁻⁴ of 𝓔 over a relaxation (docs/validation.md, set-up 6).
+        The advection alone is not enough: the profiles' own relaxation
+        carries most of P after a compression. 17 FFTs.
         """
         rho = np.ascontiguousarray(rho, dtype=float)
         psi = np.ascontiguousarray(psi, dtype=float)
