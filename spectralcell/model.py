@@ -398,7 +398,7 @@ class Model:
                                        self.active_stress_scale, h_rho, h_psi, mu, lam, active)
         return mu, lam, active
 
-    def strain_energy_density(self, rho, psi, displacement):
+    def strain_energy_density(self, rho, psi, displacement, strain_energies=None):
         """½ σ:ε of the elastic stress σ = C(ρ, ψ):ε (nN/µm in plane stress,
         kPa = nN/µm² in plane strain and axial symmetry), on the grid.
 
@@ -406,16 +406,18 @@ class Model:
         the hoop strain ε_θθ = u_r/r in both sums. The active stress is left
         out: it is a prescribed load, not stored energy (MODEL.md's
         confinement set-ups have none, where ½∫Σ:ε dV is this). Outside the
-        cell the moduli vanish, and so does W. Five FFTs.
+        cell the moduli vanish, and so does W. Five FFTs (none with
+        ``strain_energies``, the W_C, W_N of :meth:`strain_energy_densities`).
         """
-        w_c, w_n = self._strain_energies(displacement)
+        w_c, w_n = (self.strain_energy_densities(displacement) if strain_energies is None
+                    else strain_energies)
         h_rho, h_psi = interpolation(rho), interpolation(psi)
         return (h_rho - h_psi) * w_c + h_psi * w_n
 
-    def _strain_energies(self, displacement):
-        """The energy densities W_C(ε), W_N(ε) of the cytoplasm and nucleus
-        moduli at the strain of ``displacement`` (see
-        :meth:`strain_energy_density`)."""
+    def strain_energy_densities(self, displacement):
+        """The energy densities W_C(ε), W_N(ε) of the cytoplasm's and the
+        nucleus' moduli at the strain of ``displacement``, everywhere (see
+        :meth:`strain_energy_density`; five FFTs)."""
         displacement = np.ascontiguousarray(displacement, dtype=float)
         u_hat = self.fft.forward(displacement)
         strain = self.fft.inverse(operators.symmetric_gradient(u_hat, self.grid),
@@ -429,7 +431,8 @@ class Model:
         return tuple(mu * squares + 0.5 * lam * trace ** 2
                      for lam, mu in (self.lame_cytoplasm, self.lame_nucleus))
 
-    def interface_power(self, rho, psi, displacement, velocity) -> float:
+    def interface_power(self, rho, psi, displacement, velocity, hats=None,
+                        strain_energies=None) -> float:
         """Rate at which the moving interfaces change the stored energy, at
         fixed u (nN·µm/s in axial symmetry).
 
@@ -448,13 +451,16 @@ class Model:
         the stored energy over a step at fixed u, 𝓔(u⁺; ρ⁺, ψ⁺) − 𝓔(u⁺; ρ,
         ψ), to 10⁻⁴ of 𝓔 over a relaxation (docs/validation.md, set-up 6).
         The advection alone is not enough: the profiles' own relaxation
-        carries most of P after a compression. 17 FFTs.
+        carries most of P after a compression. 17 FFTs; ``hats`` (ρ̂, ψ̂, as
+        :meth:`fields` takes them) and ``strain_energies`` (W_C, W_N of
+        :meth:`strain_energy_densities`) save 2 and 5 of them.
         """
         rho = np.ascontiguousarray(rho, dtype=float)
         psi = np.ascontiguousarray(psi, dtype=float)
-        w_c, w_n = self._strain_energies(displacement)
+        w_c, w_n = (self.strain_energy_densities(displacement) if strain_energies is None
+                    else strain_energies)
         grid = self.grid
-        fields = self.fields(rho, psi)
+        fields = self.fields(rho, psi, hats)
         diffusion = self.cell.diffusion
         rate_rho = (self.phase_field_explicit(rho, fields.grad_rho, fields.hessian_rho, velocity)
                     + diffusion * (fields.hessian_rho[0] + fields.hessian_rho[1]))
@@ -466,9 +472,9 @@ class Model:
                    + interpolation_derivative(psi) * rate_psi * (w_n - w_c))
         return self.geometry.integrate(density, grid)
 
-    def strain_energy(self, rho, psi, displacement) -> float:
+    def strain_energy(self, rho, psi, displacement, strain_energies=None) -> float:
         """E_ε = ½∫σ:ε dV with the geometry's volume element (2πr dr dz in
         axial symmetry): nN·µm (fJ) in axial symmetry and plane stress, nN·µm
         per µm of length in plane strain. See :meth:`strain_energy_density`."""
-        return self.geometry.integrate(self.strain_energy_density(rho, psi, displacement),
-                                       self.grid)
+        density = self.strain_energy_density(rho, psi, displacement, strain_energies)
+        return self.geometry.integrate(density, self.grid)

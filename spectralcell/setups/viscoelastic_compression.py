@@ -177,8 +177,16 @@ def _add_relaxation(run: Run, p: dict):
                                      (RemovePlates(),)),)
     run.t_end += p["release_duration"]
 
+    last = {}
+
+    def densities(s):
+        """W_C, W_N of the state, computed once for both diagnostics that need them."""
+        if last.get("state") is not s:
+            last.update(state=s, densities=model.strain_energy_densities(s.displacement))
+        return last["densities"]
+
     def strain_energy(s):
-        return model.strain_energy(s.rho, s.psi, s.displacement)
+        return model.strain_energy(s.rho, s.psi, s.displacement, densities(s))
 
     plates = plates_of(model)
 
@@ -197,7 +205,8 @@ def _add_relaxation(run: Run, p: dict):
         """P Δt of the step that made ``s`` (after the removal; else 0)."""
         if not released(s):
             return 0.0
-        return model.interface_power(s.rho, s.psi, s.displacement, s.velocity) * s.previous_dt
+        return model.interface_power(s.rho, s.psi, s.displacement, s.velocity, s.phase_hats,
+                                     densities(s)) * s.previous_dt
 
     def suppression_energy(s):
         u2 = s.displacement[0] ** 2 + s.displacement[1] ** 2
