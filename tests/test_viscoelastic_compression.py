@@ -260,3 +260,13 @@ def test_relaxation_stopped_after_the_removal_and_resumed_gives_the_same_energie
         np.testing.assert_array_equal(resumed[name].values, relaxation[name].values)
     for name in ("relaxation_time", "energy_balance_error", "effective_viscosity"):
         assert float(resumed[name]) == float(relaxation[name])
+
+
+def test_relaxation_energy_identity_holds_in_plane_strain_too():
+    """The cylinder's energies per length close the same identity (6·10⁻⁴
+    measured) with the plane volume element."""
+    ds = sc.setups.viscoelastic_compression(**{**RELAX, "geometry": "plane-strain"}).execute(
+        progress=False)
+    assert float(ds.energy_balance_error) < 2e-3
+    assert float(ds.strain_energy_fit_r_squared) >= 0.99
+    assert ds.strain_energy.attrs["units"] == "nN·µm/µm"
