@@ -142,6 +142,12 @@ def _start(residual, guess, apply, target):
     return increment, r, 1, math.sqrt(_dot(r, r)) <= target
 
 
+def _power_of_ten(count: int) -> bool:
+    """True for 1, 10, 100, ...: when a repeated warning is logged."""
+    digits = str(count)
+    return digits[0] == "1" and set(digits[1:]) <= {"0"}
+
+
 class MechanicsScheme:
     """Solves (ξ/Δt + A') δ = r₀ for the displacement increment δ."""
 
@@ -191,6 +197,8 @@ class PreconditionedCG(MechanicsScheme):
     """
 
     name = "implicit-pcg"
+    #: inner solves of axial symmetry that stagnated (BiCGSTAB), this stepper
+    stagnations = 0
     ffts_per_solve = 0
     # preconditioner 6 (r̂, Ĵr, z), operator 8 (strain 3, stress 3, divergence 2)
     ffts_per_iteration = 14
@@ -296,8 +304,15 @@ class PreconditionedCG(MechanicsScheme):
             if norm < 0.99 * best:
                 best, since_best = norm, 0
             elif since_best >= 100:
-                logger.warning("BiCGSTAB stagnated at a relative residual of %.3g after %d "
-                               "iterations", norm / norm0, iterations)
+                self.stagnations += 1
+                # a long axisymmetric run can stagnate hundreds of times: log the
+                # 1st, 10th, 100th, ... (each with the count so far), not every one
+                count = self.stagnations
+                if _power_of_ten(count):
+                    logger.warning("BiCGSTAB stagnated at a relative residual of %.3g after "
+                                   "%d iterations (%d time%s in this run so far; logged at "
+                                   "the 1st, 10th, 100th, ...)", norm / norm0, iterations,
+                                   count, "" if count == 1 else "s")
                 break
             since_best += 2
             rho = _dot(shadow, r)

@@ -44,3 +44,12 @@ def test_replace_drops_spectra_of_changed_fields():
     assert reshaped.phase_hats is None and reshaped.displacement_hat is state.displacement_hat
     later = state.replace(time=1.0)
     assert later.phase_hats is state.phase_hats
+
+
+def test_repeated_solver_warnings_are_logged_at_powers_of_ten():
+    """A long axisymmetric run can stagnate hundreds of times; the warning
+    comes at the 1st, 10th, 100th, ... with the count."""
+    from spectralcell.stepping import _power_of_ten
+
+    logged = [n for n in range(1, 2001) if _power_of_ten(n)]
+    assert logged == [1, 10, 100, 1000]
