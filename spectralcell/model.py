@@ -358,13 +358,15 @@ class Model:
         kernels.reference_inverse(out, self._kxd, self._kyd, mass + k_ref, lam_ref, mu_ref)
         return out
 
-    def interface_fields(self, rho) -> "InterfaceFields":
-        """ρ and its spectral gradient ∇ρ (3 FFTs): what the obstacle and
-        suction forces need of the phase fields, for diagnostics that
-        evaluate them on a state (cheaper than :meth:`fields`)."""
+    def interface_fields(self, rho, rho_hat=None) -> "InterfaceFields":
+        """ρ and its spectral gradient ∇ρ (3 FFTs, 2 with ``rho_hat``, the
+        rfft2 of ρ a state may carry): what the obstacle and suction forces
+        need of the phase fields, for diagnostics that evaluate them on a
+        state (cheaper than :meth:`fields`)."""
         grid = self.grid
         rho = np.ascontiguousarray(rho, dtype=float)
-        rho_hat = self.fft.forward(rho)
+        if rho_hat is None:
+            rho_hat = self.fft.forward(rho)
         gradient = np.stack([self.fft.inverse(1j * grid.kx_derivative * rho_hat),
                              self.fft.inverse(1j * grid.ky_derivative * rho_hat)])
         return InterfaceFields(rho, gradient)

@@ -240,8 +240,15 @@ def micropipette(**parameters) -> Run:
     weight = geometry.volume_weight(grid)
     column = grid.shape[1] // 2
 
+    last = {}
+
     def interface(s):
-        return model.interface_fields(s.rho)
+        """ρ and ∇ρ of the state, computed once for the two forces that need them."""
+        if last.get("state") is not s:
+            hats = s.phase_hats
+            last.update(state=s, fields=model.interface_fields(
+                s.rho, None if hats is None else hats[0]))
+        return last["fields"]
 
     series = {
         "aspiration_length": lambda s: aspiration_length(s.rho, grid, mouth, column),

@@ -203,7 +203,8 @@ def plate_compression(**parameters) -> Run:
     force_name = "upper_plate_force" if geometry.axisymmetric else "upper_plate_force_per_length"
 
     def plate_force(s):
-        return plates.plate_force(model.interface_fields(s.rho), weight)
+        return plates.plate_force(model.interface_fields(
+            s.rho, None if s.phase_hats is None else s.phase_hats[0]), weight)
 
     series = {
         "plate_position": lambda s: plates.half_gap,
