@@ -17,7 +17,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from . import shapes
+from . import kernels, shapes
 from .params import check_number
 
 
@@ -38,6 +38,14 @@ class ForceTerm:
 
     def stiffness(self, fields):
         return None
+
+    def add_stiffness(self, fields, out) -> None:
+        """Add this term's stiffness to the field ``out`` in place (the model
+        sums the terms this way); terms may override it to avoid the
+        temporary of :meth:`stiffness`."""
+        k = self.stiffness(fields)
+        if k is not None:
+            out += k
 
     def force(self, fields):
         return None
@@ -79,7 +87,7 @@ class ElasticFoundation(ForceTerm):
         if np.ndim(adhesion) == 0:
             adhesion = check_number("adhesion", adhesion, "nN/µm³", 0.0)
         else:
-            adhesion = np.asarray(adhesion, dtype=float)
+            adhesion = np.ascontiguousarray(adhesion, dtype=float)
             if not np.all(np.isfinite(adhesion)) or adhesion.min() < 0:
                 raise ValueError("adhesion field must be finite and >= 0 nN/µm³ everywhere")
         self.adhesion = adhesion
@@ -87,6 +95,12 @@ class ElasticFoundation(ForceTerm):
 
     def stiffness(self, fields):
         return self.adhesion * fields.h_rho
+
+    def add_stiffness(self, fields, out):
+        if np.ndim(self.adhesion) == 0:
+            kernels.add_multiple(out, self.adhesion, fields.h_rho)
+        else:
+            kernels.add_product(out, self.adhesion, fields.h_rho)
 
     @property
     def maximum(self) -> float:
@@ -117,6 +131,9 @@ class Suppression(ForceTerm):
         out = np.subtract(1.0, fields.h_rho)
         out *= self.suppression
         return out
+
+    def add_stiffness(self, fields, out):
+        kernels.add_complement(out, self.suppression, fields.h_rho)
 
     @property
     def maximum(self) -> float:

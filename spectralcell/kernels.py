@@ -64,9 +64,10 @@ def derivative_hat(phi_hat, which, kx, ky, kxd, kyd, scale, out):
 
 @_jit
 def mechanics_coefficients(rho, psi, lam_c, mu_c, lam_n, mu_n, contraction, active_scale,
-                           h_rho, h_psi, mu, lam, active):
+                           h_rho, h_psi, mu, lam, active, stiffness):
     """h(ρ), h(ψ) with h(φ) = φ²(3 − 2φ); μ = (h_ρ − h_ψ) μ_C + h_ψ μ_N (same
-    for λ); s = (h_ρ − f h_ψ) σ0 d."""
+    for λ); s = (h_ρ − f h_ψ) σ0 d; ``stiffness`` set to 0 (the force terms
+    add theirs)."""
     ny, nx = rho.shape
     for j in range(ny):
         for i in range(nx):
@@ -79,6 +80,7 @@ def mechanics_coefficients(rho, psi, lam_c, mu_c, lam_n, mu_n, contraction, acti
             mu[j, i] = (hr - hp) * mu_c + hp * mu_n
             lam[j, i] = (hr - hp) * lam_c + hp * lam_n
             active[j, i] = (hr - contraction * hp) * active_scale
+            stiffness[j, i] = 0.0
 
 
 @_jit
@@ -131,32 +133,41 @@ def divergence_hat(stress_hat, component, kxd, kyd, scale, out):
 def force_residual(divergence, stiffness, u, rho, psi, grad_rho, grad_psi, contraction,
                    active_scale, out):
     """r₀ = ∇·Σ − K u into ``out``; returns (Σ(ρ r₀)², Σ(ρ b)²) with the
-    driving force b = σ0 d (h'(ρ) ∇ρ − f h'(ψ) ∇ψ), h'(φ) = 6φ(1 − φ)."""
+    driving force b = σ0 d (h'(ρ) ∇ρ − f h'(ψ) ∇ψ), h'(φ) = 6φ(1 − φ).
+    With f = 0, ψ and ∇ψ are not read (a third less memory traffic)."""
     ny, nx = rho.shape
     residual_sum = 0.0
     drive_sum = 0.0
+    nucleus = contraction != 0.0
     for j in range(ny):
         for i in range(nx):
             k = stiffness[j, i]
             r = rho[j, i]
-            p = psi[j, i]
             rx = divergence[0, j, i] - k * u[0, j, i]
             ry = divergence[1, j, i] - k * u[1, j, i]
             out[0, j, i] = rx
             out[1, j, i] = ry
             dr = 6.0 * r * (1.0 - r)
-            dp = contraction * 6.0 * p * (1.0 - p)
-            bx = active_scale * (dr * grad_rho[0, j, i] - dp * grad_psi[0, j, i])
-            by = active_scale * (dr * grad_rho[1, j, i] - dp * grad_psi[1, j, i])
+            bx = dr * grad_rho[0, j, i]
+            by = dr * grad_rho[1, j, i]
+            if nucleus:
+                p = psi[j, i]
+                dp = contraction * 6.0 * p * (1.0 - p)
+                bx -= dp * grad_psi[0, j, i]
+                by -= dp * grad_psi[1, j, i]
+            bx *= active_scale
+            by *= active_scale
             residual_sum += r * r * (rx * rx + ry * ry)
             drive_sum += r * r * (bx * bx + by * by)
     return residual_sum, drive_sum
 
 
 @_jit
-def reference_inverse(vector_hat, kxd, kyd, mass, lam_ref, mu_ref):
+def reference_inverse(vector_hat, kxd, kyd, inverse_k2, mass, lam_ref, mu_ref):
     """In place: v̂ ← (1 − k̂k̂ᵀ) v̂/(m + μ|k|²) + k̂k̂ᵀ v̂/(m + (λ + 2μ)|k|²),
-    the inverse of m 1 + μ|k|² 1 + (λ + μ) k kᵀ (m includes K_ref)."""
+    the inverse of m 1 + μ|k|² 1 + (λ + μ) k kᵀ (m includes K_ref).
+    ``inverse_k2`` is 1/|k|² of the first-derivative wavenumbers, 0 where
+    |k| = 0 (no branch in the loop)."""
     ny, nk = vector_hat.shape[1], vector_hat.shape[2]
     longitudinal_modulus = lam_ref + 2.0 * mu_ref
     for j in range(ny):
@@ -167,13 +178,37 @@ def reference_inverse(vector_hat, kxd, kyd, mass, lam_ref, mu_ref):
             a = vector_hat[0, j, i]
             b = vector_hat[1, j, i]
             transverse = 1.0 / (mass + mu_ref * k2)
-            if k2 > 0.0:
-                longitudinal = 1.0 / (mass + longitudinal_modulus * k2)
-                projection = (kxi * a + kyj * b) / k2 * (longitudinal - transverse)
-            else:
-                projection = 0.0
+            longitudinal = 1.0 / (mass + longitudinal_modulus * k2)
+            projection = (kxi * a + kyj * b) * (inverse_k2[j, i] * (longitudinal - transverse))
             vector_hat[0, j, i] = transverse * a + projection * kxi
             vector_hat[1, j, i] = transverse * b + projection * kyj
+
+
+@_jit
+def reference_solve(vector_hat, base_hat, kxd, kyd, inverse_k2, mass, lam_ref, mu_ref, scale,
+                    total_hat):
+    """The constant-reference solve of a step in one pass: δ̂ = (reference
+    operator)⁻¹ r̂ as in :func:`reference_inverse`; ``vector_hat`` (r̂ on
+    entry) ← ``scale`` δ̂, the input of the inverse transform, and
+    ``total_hat`` ← ``base_hat`` + δ̂, the spectrum of the new displacement."""
+    ny, nk = vector_hat.shape[1], vector_hat.shape[2]
+    longitudinal_modulus = lam_ref + 2.0 * mu_ref
+    for j in range(ny):
+        kyj = kyd[j]
+        for i in range(nk):
+            kxi = kxd[i]
+            k2 = kxi * kxi + kyj * kyj
+            a = vector_hat[0, j, i]
+            b = vector_hat[1, j, i]
+            transverse = 1.0 / (mass + mu_ref * k2)
+            longitudinal = 1.0 / (mass + longitudinal_modulus * k2)
+            projection = (kxi * a + kyj * b) * (inverse_k2[j, i] * (longitudinal - transverse))
+            da = transverse * a + projection * kxi
+            db = transverse * b + projection * kyj
+            vector_hat[0, j, i] = scale * da
+            vector_hat[1, j, i] = scale * db
+            total_hat[0, j, i] = base_hat[0, j, i] + da
+            total_hat[1, j, i] = base_hat[1, j, i] + db
 
 
 @_jit
@@ -201,8 +236,11 @@ def phase_explicit(phi, grad, hessian, velocity, diffusion, well_depth, stabilis
                    gradient_floor, out):
     """N + Sφ with N = D (n·H·n − Δφ) − c g'(φ) − v·∇φ,
     n·H·n = (φx² φxx + φy² φyy + 2 φx φy φxy)/(|∇φ|² + floor),
-    g'(φ) = 2φ(1 − φ)(1 − 2φ)."""
+    g'(φ) = 2φ(1 − φ)(1 − 2φ). Returns max |v·∇φ| over the grid (NaN if
+    any of it is NaN), the advective change per unit time."""
     ny, nx = phi.shape
+    largest = 0.0
+    nan = False
     for j in range(ny):
         for i in range(nx):
             gx = grad[0, j, i]
@@ -218,6 +256,12 @@ def phase_explicit(phi, grad, hessian, velocity, diffusion, well_depth, stabilis
             advection = velocity[0, j, i] * gx + velocity[1, j, i] * gy
             out[j, i] = (diffusion * (normal - hxx - hyy) - well_depth * well - advection
                          + stabilisation * p)
+            a = abs(advection)
+            if a > largest:
+                largest = a
+            elif a != a:
+                nan = True
+    return np.nan if nan else largest
 
 
 @_jit
@@ -226,8 +270,14 @@ def phase_update(phi_hat, explicit_hat, inverse_dt, stabilisation, diffusion, kx
     """φ̂⁺ = (φ̂/Δt + Ê)/(1/Δt + S + D|k|²) for a stack of fields into
     ``kept``, and ``scale`` φ̂⁺ into ``scaled`` (the input of the inverse
     transform, which destroys it; ``scale`` is its 1/N). ``scaled`` may be
-    ``explicit_hat`` itself."""
+    ``explicit_hat`` itself.
+
+    Returns True when every scaled coefficient is finite with
+    |Re| + |Im| ≤ 10³⁰⁰ scale: the inverse transform (N terms) is then finite
+    everywhere, so the real field need not be checked again."""
     m, ny, nk = explicit_hat.shape
+    bound = 1e300 * scale
+    finite = True
     for j in range(ny):
         ky2 = ky[j] * ky[j]
         for i in range(nk):
@@ -235,25 +285,57 @@ def phase_update(phi_hat, explicit_hat, inverse_dt, stabilisation, diffusion, kx
             for f in range(m):
                 value = (phi_hat[f, j, i] * inverse_dt + explicit_hat[f, j, i]) * symbol
                 kept[f, j, i] = value
-                scaled[f, j, i] = value * scale
+                value = value * scale
+                scaled[f, j, i] = value
+                if not abs(value.real) + abs(value.imag) <= bound:
+                    finite = False
+    return finite
 
 
 @_jit
-def add_and_check(u, increment, out):
-    """out = u + δ; returns (all finite, max |out|)."""
+def advance_displacement(u, increment, dt, out, velocity):
+    """out = u + δ and velocity = δ/Δt in one pass; returns (all finite,
+    max |out|)."""
     m, ny, nx = u.shape
     finite = True
     largest = 0.0
     for f in range(m):
         for j in range(ny):
             for i in range(nx):
-                value = u[f, j, i] + increment[f, j, i]
+                d = increment[f, j, i]
+                velocity[f, j, i] = d / dt
+                value = u[f, j, i] + d
                 out[f, j, i] = value
-                if not np.isfinite(value):
+                a = abs(value)
+                if a > largest:
+                    largest = a
+                elif not a <= largest:
                     finite = False
-                elif abs(value) > largest:
-                    largest = abs(value)
-    return finite, largest
+    return finite and largest < np.inf, largest
+
+
+@_jit
+def add_product(out, a, b):
+    """out += a b (in place; ``a`` a field like ``b``)."""
+    flat_o, flat_a, flat_b = out.ravel(), a.ravel(), b.ravel()
+    for i in range(flat_o.size):
+        flat_o[i] += flat_a[i] * flat_b[i]
+
+
+@_jit
+def add_multiple(out, a, b):
+    """out += a b (in place; ``a`` a number)."""
+    flat_o, flat_b = out.ravel(), b.ravel()
+    for i in range(flat_o.size):
+        flat_o[i] += a * flat_b[i]
+
+
+@_jit
+def add_complement(out, a, b):
+    """out += a (1 − b) (in place; ``a`` a number)."""
+    flat_o, flat_b = out.ravel(), b.ravel()
+    for i in range(flat_o.size):
+        flat_o[i] += a * (1.0 - flat_b[i])
 
 
 @_jit
@@ -266,16 +348,6 @@ def difference_max(increment, velocity, dt):
         if value > largest:
             largest = value
     return largest
-
-
-@_jit
-def all_finite(a):
-    """True if every entry of a real array is finite."""
-    flat = a.ravel()
-    for i in range(flat.size):
-        if not np.isfinite(flat[i]):
-            return False
-    return True
 
 
 # -- conjugate gradients -----------------------------------------------------------

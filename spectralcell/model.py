@@ -170,6 +170,10 @@ class Model:
         self._ky = np.ascontiguousarray(grid.ky[:, 0])
         self._kxd = np.ascontiguousarray(grid.kx_derivative[0])
         self._kyd = np.ascontiguousarray(grid.ky_derivative[:, 0])
+        # 1/|k|² of the first-derivative wavenumbers (0 where k = 0), for the
+        # branch-free reference inverse
+        k2 = self._kyd[:, None] ** 2 + self._kxd[None, :] ** 2
+        self._inverse_k2 = np.divide(1.0, k2, out=np.zeros_like(k2), where=k2 > 0)
         self._zeros = np.zeros(grid.shape)
         self.axisymmetric = bool(geometry.axisymmetric)
         if self.axisymmetric:
@@ -242,17 +246,14 @@ class Model:
         """Coefficient fields of the mechanics for the current phase fields."""
         shape = self.grid.shape
         (lam_c, mu_c), (lam_n, mu_n) = self.lame_cytoplasm, self.lame_nucleus
-        h_rho, h_psi, mu, lam, active = (np.empty(shape) for _ in range(5))
+        h_rho, h_psi, mu, lam, active, stiffness = (np.empty(shape) for _ in range(6))
         kernels.mechanics_coefficients(fields.rho, fields.psi, lam_c, mu_c, lam_n, mu_n,
                                        self.cell.nucleus_contraction, self.active_stress_scale,
-                                       h_rho, h_psi, mu, lam, active)
+                                       h_rho, h_psi, mu, lam, active, stiffness)
         fields.h_rho, fields.h_psi = h_rho, h_psi
-        stiffness = np.zeros(shape)
         explicit = None
         for term in self.forces:
-            k = term.stiffness(fields)
-            if k is not None:
-                stiffness += k
+            term.add_stiffness(fields, stiffness)
             f = term.force(fields)
             if f is not None:
                 explicit = f if explicit is None else explicit + f
@@ -355,7 +356,8 @@ class Model:
         (1 − k̂k̂ᵀ)/(m + μ|k|²) + k̂k̂ᵀ/(m + (λ + 2μ)|k|²).
         """
         out = vector_hat if overwrite else vector_hat.copy()
-        kernels.reference_inverse(out, self._kxd, self._kyd, mass + k_ref, lam_ref, mu_ref)
+        kernels.reference_inverse(out, self._kxd, self._kyd, self._inverse_k2, mass + k_ref,
+                                  lam_ref, mu_ref)
         return out
 
     def interface_fields(self, rho, rho_hat=None) -> "InterfaceFields":
@@ -394,10 +396,11 @@ class Model:
         """μ(x), λ(x) and the active stress s(x) of the phase fields."""
         shape = self.grid.shape
         (lam_c, mu_c), (lam_n, mu_n) = self.lame_cytoplasm, self.lame_nucleus
-        h_rho, h_psi, mu, lam, active = (np.empty(shape) for _ in range(5))
+        h_rho, h_psi, mu, lam, active, stiffness = (np.empty(shape) for _ in range(6))
         kernels.mechanics_coefficients(np.ascontiguousarray(rho), np.ascontiguousarray(psi),
                                        lam_c, mu_c, lam_n, mu_n, self.cell.nucleus_contraction,
-                                       self.active_stress_scale, h_rho, h_psi, mu, lam, active)
+                                       self.active_stress_scale, h_rho, h_psi, mu, lam, active,
+                                       stiffness)
         return mu, lam, active
 
     def strain_energy_density(self, rho, psi, displacement, strain_energies=None):

@@ -157,9 +157,10 @@ class MechanicsScheme:
     ffts_per_iteration = 0
 
     def solve(self, model: Model, mechanics, residual, mass, numerics: Numerics, floor=0.0,
-              guess=None):
-        """Return ``(increment, iterations, increment_hat)``; ``increment_hat``
-        is its rfft2 where the scheme had it at no cost, else ``None``.
+              guess=None, base_hat=None):
+        """Return ``(increment, iterations, total_hat)``; ``total_hat`` is the
+        rfft2 of u + increment, where ``base_hat`` (the rfft2 of u) is given
+        and the scheme had the increment's transform at no cost, else ``None``.
 
         ``floor`` is an absolute residual norm below which an inner solve may
         stop; ``guess`` an initial increment for it (schemes without an inner
@@ -174,14 +175,23 @@ class ConstantReference(MechanicsScheme):
     name = "semi-implicit"
     ffts_per_solve = 4
 
-    def solve(self, model, mechanics, residual, mass, numerics, floor=0.0, guess=None):
-        reference = model.reference_moduli(mechanics)
-        increment_hat = model.reference_inverse(model.fft.forward(residual), mass, *reference,
-                                                overwrite=True)
+    def solve(self, model, mechanics, residual, mass, numerics, floor=0.0, guess=None,
+              base_hat=None):
+        lam_ref, mu_ref, k_ref = model.reference_moduli(mechanics)
         fft = model.fft
-        increment = fft.inverse(increment_hat * fft.inverse_scale, overwrite_input=True,
-                                normalise=False)
-        return increment, 0, increment_hat
+        vector_hat = fft.forward(residual)
+        if base_hat is None:
+            model.reference_inverse(vector_hat, mass, lam_ref, mu_ref, k_ref, overwrite=True)
+            vector_hat *= fft.inverse_scale
+            total_hat = None
+        else:
+            # one pass: δ̂/N into the transform's input and û + δ̂ for the new state
+            total_hat = fft.empty_spectral((2,))
+            kernels.reference_solve(vector_hat, base_hat, model._kxd, model._kyd,
+                                    model._inverse_k2, mass + k_ref, lam_ref, mu_ref,
+                                    fft.inverse_scale, total_hat)
+        increment = fft.inverse(vector_hat, overwrite_input=True, normalise=False)
+        return increment, 0, total_hat
 
 
 class PreconditionedCG(MechanicsScheme):
@@ -203,7 +213,8 @@ class PreconditionedCG(MechanicsScheme):
     # preconditioner 6 (r̂, Ĵr, z), operator 8 (strain 3, stress 3, divergence 2)
     ffts_per_iteration = 14
 
-    def solve(self, model, mechanics, residual, mass, numerics, floor=0.0, guess=None):
+    def solve(self, model, mechanics, residual, mass, numerics, floor=0.0, guess=None,
+              base_hat=None):
         if model.axisymmetric:
             return self._solve_axisymmetric(model, mechanics, residual, mass, numerics, floor,
                                             guess)
@@ -474,6 +485,20 @@ class Stepper:
         second_order = (numerics.time_order == 2 and history_known
                         and self.scheme.name == "implicit-pcg")
         error_control = numerics.adaptive and numerics.error_tolerance > 0 and history_known
+        inner_solve = self.scheme.ffts_per_iteration > 0
+        displacement, velocity = fft.empty_real((2,)), fft.empty_real((2,))
+        phases = ((state.rho, fields.grad_rho, fields.hessian_rho),
+                  (state.psi, fields.grad_psi, fields.hessian_psi))
+        changes = [0.0, 0.0]
+
+        def explicit_part(index, out):
+            # (1/Δt + S − DΔ) φ⁺ = φ/Δt + S φ + N(φ, v), v = δ/Δt; the kernel
+            # also gives max |v·∇φ|, the advective change per unit time
+            phi, grad, hessian = phases[index]
+            changes[index] = kernels.phase_explicit(
+                phi, grad, hessian, velocity, cell.diffusion, cell.well_depth,
+                self.stabilisation, model._gradient_floor, out)
+
         while True:
             friction = cell.friction
             if second_order:
@@ -484,54 +509,53 @@ class Stepper:
                 rhs = r0 + (friction * omega / (1 + omega)) * state.velocity
             else:
                 mass, rhs = friction / dt, r0
-            guess = None if state.velocity is None else state.velocity * dt
-            increment, its, increment_hat = self.scheme.solve(
-                model, mechanics, rhs, mass, numerics, floor, guess)
+            guess = None if state.velocity is None or not inner_solve else state.velocity * dt
+            increment, its, displacement_hat = self.scheme.solve(
+                model, mechanics, rhs, mass, numerics, floor, guess, base_hat=u_hat)
             iterations += its
-            change = kernels.advective_change(increment, fields.grad_rho, fields.grad_psi)
+            error = float("nan")
+            shrink = 1.0
+            if error_control:
+                error = self._error_estimate(increment, state, dt)
+                if error > numerics.error_tolerance:
+                    shrink = max(0.2, 0.9 * math.sqrt(numerics.error_tolerance / error))
+            if shrink < 1.0:
+                # rejected already: the advective change (for the same shrink
+                # as if both were tested together) without the phase work
+                change = kernels.advective_change(increment, fields.grad_rho, fields.grad_psi)
+                explicit_hat = None
+            else:
+                finite, largest = kernels.advance_displacement(state.displacement, increment, dt,
+                                                               displacement, velocity)
+                explicit_hat = fft.forward_each(2, explicit_part)
+                change = dt * max(changes) if not any(c != c for c in changes) else math.nan
             if not math.isfinite(change):
                 raise NonFiniteError(
                     f"the displacement became non-finite at step {state.step + 1}, "
                     f"t = {state.time + dt:.6g} s (dt = {dt:.3g} s); the forces are not "
                     "finite: check the parameters, reduce dt or max_phase_change")
-            shrink = 1.0
             if numerics.adaptive and change > 1.5 * limit:
                 shrink = min(shrink, max(0.1, 0.9 * limit / change))
-            error = float("nan")
-            if error_control:
-                error = self._error_estimate(increment, state, dt)
-                if error > numerics.error_tolerance:
-                    shrink = min(shrink, max(0.2, 0.9 * math.sqrt(
-                        numerics.error_tolerance / error)))
             if shrink == 1.0 or dt <= 1e-9:
                 break
             dt *= shrink
             rejected += 1
-        # phase fields: (1/Δt + S − DΔ) φ⁺ = φ/Δt + S φ + N(φ, v), v = δ/Δt
-        velocity = increment / dt
-        phases = ((state.rho, fields.grad_rho, fields.hessian_rho),
-                  (state.psi, fields.grad_psi, fields.hessian_psi))
-
-        def explicit_part(index, out):
-            phi, grad, hessian = phases[index]
-            kernels.phase_explicit(phi, grad, hessian, velocity, cell.diffusion,
-                                   cell.well_depth, self.stabilisation,
-                                   model._gradient_floor, out)
-
-        explicit_hat = fft.forward_each(2, explicit_part)
+        if explicit_hat is None:  # dt reached its floor while rejected
+            finite, largest = kernels.advance_displacement(state.displacement, increment, dt,
+                                                           displacement, velocity)
+            explicit_hat = fft.forward_each(2, explicit_part)
         phase_hats = fft.empty_spectral((2,))
+        phases_finite = [True, True]
 
         def updated(index, out):
             part = slice(index, index + 1)
-            kernels.phase_update(fields.hats[part], explicit_hat[part], 1.0 / dt,
-                                 self.stabilisation, cell.diffusion, model._kx, model._ky,
-                                 fft.inverse_scale, phase_hats[part], out[np.newaxis])
+            phases_finite[index] = kernels.phase_update(
+                fields.hats[part], explicit_hat[part], 1.0 / dt, self.stabilisation,
+                cell.diffusion, model._kx, model._ky, fft.inverse_scale, phase_hats[part],
+                out[np.newaxis])
 
         rho_new, psi_new = fft.inverse_each(2, updated)
-        displacement_hat = None if increment_hat is None else u_hat + increment_hat
-        displacement = fft.empty_real((2,))
-        finite, largest = kernels.add_and_check(state.displacement, increment, displacement)
-        self._check(rho_new, psi_new, finite, largest, state, dt)
+        self._check(phases_finite, finite, largest, state, dt)
         if numerics.adaptive:
             growth = 2.0
             if change > 0:
@@ -555,8 +579,8 @@ class Stepper:
         difference = kernels.difference_max(increment, state.velocity, dt)
         return 0.5 * difference / scale
 
-    def _check(self, rho, psi, displacement_finite, largest_displacement, state, dt):
-        for name, finite in (("rho", kernels.all_finite(rho)), ("psi", kernels.all_finite(psi)),
+    def _check(self, phases_finite, displacement_finite, largest_displacement, state, dt):
+        for name, finite in (("rho", phases_finite[0]), ("psi", phases_finite[1]),
                              ("displacement", displacement_finite)):
             if not finite:
                 raise NonFiniteError(

@@ -70,20 +70,37 @@ def test_phase_explicit_and_update(setting):
     cell = model.cell
     velocity = u / 0.01
     out = np.empty(model.grid.shape)
-    kernels.phase_explicit(fields.rho, fields.grad_rho, fields.hessian_rho, velocity,
-                           cell.diffusion, cell.well_depth, 20.0, model._gradient_floor, out)
+    largest = kernels.phase_explicit(fields.rho, fields.grad_rho, fields.hessian_rho, velocity,
+                                     cell.diffusion, cell.well_depth, 20.0,
+                                     model._gradient_floor, out)
     expected = model.phase_field_explicit(fields.rho, fields.grad_rho, fields.hessian_rho,
                                           velocity) + 20.0 * fields.rho
     np.testing.assert_allclose(out, expected, atol=1e-10 * np.abs(expected).max())
+    # it also returns the advective change rate max |v·∇ρ|, NaN if any of it is NaN
+    advection = velocity[0] * fields.grad_rho[0] + velocity[1] * fields.grad_rho[1]
+    assert largest == pytest.approx(np.abs(advection).max(), rel=1e-14)
+    bad = velocity.copy()
+    bad[0, 5, 6] = np.nan
+    assert np.isnan(kernels.phase_explicit(fields.rho, fields.grad_rho, fields.hessian_rho, bad,
+                                           cell.diffusion, cell.well_depth, 20.0,
+                                           model._gradient_floor, np.empty_like(out)))
     explicit_hat = np.fft.rfft2(np.stack([out, out]))
     phi_hat = fields.hats.copy()
     symbol = 1 / 0.01 + 20.0 + cell.diffusion * model.grid.k_squared
     expected_hat = (phi_hat / 0.01 + explicit_hat) / symbol
     kept = np.empty_like(explicit_hat)
-    kernels.phase_update(phi_hat, explicit_hat, 1 / 0.01, 20.0, cell.diffusion, model._kx,
-                         model._ky, 0.25, kept, explicit_hat)
+    finite = kernels.phase_update(phi_hat, explicit_hat.copy(), 1 / 0.01, 20.0, cell.diffusion,
+                                  model._kx, model._ky, 0.25, kept, explicit_hat)
     np.testing.assert_allclose(kept, expected_hat, rtol=1e-12)
     np.testing.assert_allclose(explicit_hat, 0.25 * expected_hat, rtol=1e-12)
+    assert finite
+    # a NaN, an infinity or a coefficient whose inverse transform could
+    # overflow is reported (then the real field is not finite, or may not be)
+    for bad_value in (np.nan, np.inf, 1e306 * (1 + 1j)):
+        bad = phi_hat.copy()
+        bad[1, 2, 3] = bad_value * 0.01  # ×Δt: phase_update multiplies φ̂ by 1/Δt
+        assert not kernels.phase_update(bad, np.zeros_like(bad), 1 / 0.01, 20.0, cell.diffusion,
+                                        model._kx, model._ky, 0.25, kept, np.empty_like(bad))
 
 
 def test_helpers_and_checks(setting):
@@ -95,13 +112,16 @@ def test_helpers_and_checks(setting):
     bad = u.copy()
     bad[1, 3, 4] = np.nan
     assert np.isnan(kernels.advective_change(bad, fields.grad_rho, fields.grad_psi))
-    out = np.empty_like(u)
-    finite, big = kernels.add_and_check(u, u, out)
+    out, velocity = np.empty_like(u), np.empty_like(u)
+    finite, big = kernels.advance_displacement(u, u, 0.5, out, velocity)
     assert finite and big == pytest.approx(2 * np.abs(u).max())
     np.testing.assert_array_equal(out, 2 * u)
-    finite, _ = kernels.add_and_check(u, bad, out)
+    np.testing.assert_array_equal(velocity, u / 0.5)
+    finite, _ = kernels.advance_displacement(u, bad, 0.5, out, velocity)
     assert not finite
-    assert kernels.all_finite(u) and not kernels.all_finite(bad)
+    infinite = u.copy()
+    infinite[0, 1, 2] = -np.inf
+    assert not kernels.advance_displacement(u, infinite, 0.5, out, velocity)[0]
     assert interpolation_derivative(0.5) == pytest.approx(1.5)
     assert double_well_derivative(0.5) == 0.0
 
@@ -126,3 +146,49 @@ def test_stress_trace_equals_trace_of_the_stress(setting):
     expected = stress[0] + stress[1]
     np.testing.assert_allclose(model.stress_trace(fields.rho, fields.psi, u), expected,
                                atol=1e-10 * np.abs(expected).max())
+
+
+def test_stiffness_terms_add_in_place(setting):
+    """The in-place sums of the force terms equal their stiffness fields, for
+    a uniform and a spatial adhesion Y(x), and a term without its own
+    add_stiffness goes through the default."""
+    from spectralcell.forces import ForceTerm
+
+    model, fields, _, rng = setting
+    grid = model.grid
+    field = 0.5 + rng.random(grid.shape)
+
+    class Plain(ForceTerm):
+        name = "plain"
+
+        def stiffness(self, fields):
+            return 0.3 * fields.h_psi
+
+    other = Model(grid, model.cell, PlaneStress(), [ElasticFoundation(field), Plain()],
+                  Numerics())
+    mechanics = other.mechanics(fields)
+    h_rho, h_psi = interpolation(fields.rho), interpolation(fields.psi)
+    np.testing.assert_allclose(mechanics.stiffness,
+                               field * h_rho + 0.3 * h_psi + 0.014 * (1 - h_rho), rtol=1e-13)
+
+
+def test_reference_solve_is_the_reference_inverse(setting):
+    """The one-pass solve of the semi-implicit scheme gives the reference
+    inverse, scaled, and adds it to the base spectrum."""
+    model, _, u, rng = setting
+    r_hat = np.fft.rfft2(u)
+    base = np.fft.rfft2(rng.standard_normal(u.shape))
+    expected = model.reference_inverse(r_hat, 0.4, 2.0, 0.7, 0.1)
+    scaled, total = r_hat.copy(), np.empty_like(r_hat)
+    kernels.reference_solve(scaled, base, model._kxd, model._kyd, model._inverse_k2, 0.4 + 0.1,
+                            2.0, 0.7, 0.25, total)
+    np.testing.assert_allclose(scaled, 0.25 * expected, rtol=1e-12, atol=1e-14)
+    np.testing.assert_allclose(total, base + expected, rtol=1e-12, atol=1e-12)
+    # and the inverse itself: (m + μk² + (λ+μ) k kᵀ) applied to it gives r̂ back
+    kx, ky = model._kxd[None, :], model._kyd[:, None]
+    m, lam, mu = 0.5, 2.0, 0.7
+    k2 = kx ** 2 + ky ** 2
+    divergence = kx * expected[0] + ky * expected[1]
+    back = np.stack([(m + mu * k2) * expected[0] + (lam + mu) * kx * divergence,
+                     (m + mu * k2) * expected[1] + (lam + mu) * ky * divergence])
+    np.testing.assert_allclose(back, r_hat, rtol=1e-10, atol=1e-10 * np.abs(r_hat).max())
