@@ -2,12 +2,13 @@
 error-controlled adaptive steps. One line of JSON.
 
     python benchmarks/adhesion_failure.py [--geometry small|reference] [--grid N]
-        [--tolerance 3e-3] [--dt-max 0.1]
+        [--tolerance 3e-3] [--dt-max 0.05] [--max-phase-change 0.05]
 
 Both runs contract to equilibrium, remove the right-most spot and relax to
 the new equilibrium (MODEL.md set-up 3). ``reference``: fixed dt = 10⁻³ s
 (``adaptive=0``). ``adaptive``: steps up to ``--dt-max`` controlled by the
-phase-change bound and the local time-error estimate (``error_tolerance``).
+phase-change bound (``--max-phase-change``) and the local time-error
+estimate (``error_tolerance``).
 Reported per run: steps and wall time of the relaxation stage, the whole
 run, the fitted τ_R and plateau, and their ratios. ``small`` is the
 geometry of the tests (edge 8 µm, 64², w = 1 µm); ``reference`` that of
@@ -48,16 +49,19 @@ def main(argv=None):
     parser.add_argument("--geometry", choices=("small", "reference"), default="small")
     parser.add_argument("--grid", type=int)
     parser.add_argument("--tolerance", type=float, default=3e-3)
-    parser.add_argument("--dt-max", type=float, default=0.1)
+    parser.add_argument("--dt-max", type=float, default=0.05)
+    parser.add_argument("--max-phase-change", type=float, default=0.05)
     args = parser.parse_args(argv)
     base = dict(SMALL) if args.geometry == "small" else {"grid": 256}
     if args.grid:
         base["grid"] = args.grid
     reference = measure({**base, "dt": 1e-3, "adaptive": 0})
-    adaptive = measure({**base, "dt": args.dt_max, "error_tolerance": args.tolerance})
+    adaptive = measure({**base, "dt": args.dt_max, "error_tolerance": args.tolerance,
+                        "max_phase_change": args.max_phase_change})
     print(json.dumps({
         "benchmark": "adhesion_failure", "geometry": args.geometry, "grid": base["grid"],
         "error_tolerance": args.tolerance, "dt_max": args.dt_max,
+        "max_phase_change": args.max_phase_change,
         "reference": reference, "adaptive": adaptive,
         "relaxation_step_ratio": reference["relaxation_steps"] / adaptive["relaxation_steps"],
         "total_step_ratio": reference["steps"] / adaptive["steps"],

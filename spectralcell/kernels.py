@@ -265,12 +265,14 @@ def phase_explicit(phi, grad, hessian, velocity, diffusion, well_depth, stabilis
 
 
 @_jit
-def phase_update(phi_hat, explicit_hat, inverse_dt, stabilisation, diffusion, kx, ky, scale,
-                 kept, scaled):
-    """φ̂⁺ = (φ̂/Δt + Ê)/(1/Δt + S + D|k|²) for a stack of fields into
+def phase_update(phi_hat, previous_hat, explicit_hat, current_weight, previous_weight,
+                 diagonal, stabilisation, diffusion, kx, ky, scale, kept, scaled):
+    """φ̂⁺ = (a φ̂ − b φ̂_prev + Ê)/(c + S + D|k|²) for a stack of fields into
     ``kept``, and ``scale`` φ̂⁺ into ``scaled`` (the input of the inverse
     transform, which destroys it; ``scale`` is its 1/N). ``scaled`` may be
-    ``explicit_hat`` itself.
+    ``explicit_hat`` itself. Backward Euler: a = c = 1/Δt, b = 0
+    (``previous_hat`` is then not read); variable-step BDF2: a = (1+ω)/Δt,
+    b = ω²/((1+ω)Δt), c = (1+2ω)/((1+ω)Δt).
 
     Returns True when every scaled coefficient is finite with
     |Re| + |Im| ≤ 10³⁰⁰ scale: the inverse transform (N terms) is then finite
@@ -278,18 +280,51 @@ def phase_update(phi_hat, explicit_hat, inverse_dt, stabilisation, diffusion, kx
     m, ny, nk = explicit_hat.shape
     bound = 1e300 * scale
     finite = True
+    history = previous_weight != 0.0
     for j in range(ny):
         ky2 = ky[j] * ky[j]
         for i in range(nk):
-            symbol = 1.0 / (inverse_dt + stabilisation + diffusion * (kx[i] * kx[i] + ky2))
+            symbol = 1.0 / (diagonal + stabilisation + diffusion * (kx[i] * kx[i] + ky2))
             for f in range(m):
-                value = (phi_hat[f, j, i] * inverse_dt + explicit_hat[f, j, i]) * symbol
+                value = phi_hat[f, j, i] * current_weight + explicit_hat[f, j, i]
+                if history:
+                    value -= previous_weight * previous_hat[f, j, i]
+                value *= symbol
                 kept[f, j, i] = value
                 value = value * scale
                 scaled[f, j, i] = value
                 if not abs(value.real) + abs(value.imag) <= bound:
                     finite = False
     return finite
+
+
+@_jit
+def extrapolate(rho, psi, previous, omega, out):
+    """out = (1 + ω)(ρ, ψ) − ω ``previous``: the phase fields extrapolated
+    linearly to the end of a step ω times as long as the last one."""
+    ny, nx = rho.shape
+    a = 1.0 + omega
+    for j in range(ny):
+        for i in range(nx):
+            out[0, j, i] = a * rho[j, i] - omega * previous[0, j, i]
+            out[1, j, i] = a * psi[j, i] - omega * previous[1, j, i]
+
+
+@_jit
+def bdf2_rate(rho, increment, previous_velocity, a, b, out):
+    """out = a δ − b v_prev, the variable-step BDF2 derivative u̇⁺ (a =
+    (1+2ω)/((1+ω)Δt), b = ω/(1+ω)); returns Σ ρ² |out|²."""
+    ny, nx = rho.shape
+    total = 0.0
+    for j in range(ny):
+        for i in range(nx):
+            r = rho[j, i]
+            x = a * increment[0, j, i] - b * previous_velocity[0, j, i]
+            y = a * increment[1, j, i] - b * previous_velocity[1, j, i]
+            out[0, j, i] = x
+            out[1, j, i] = y
+            total += r * r * (x * x + y * y)
+    return total
 
 
 @_jit
@@ -312,6 +347,22 @@ def advance_displacement(u, increment, dt, out, velocity):
                 elif not a <= largest:
                     finite = False
     return finite and largest < np.inf, largest
+
+
+@_jit
+def weighted_rate_norm(rho, increment, previous_velocity, a, b):
+    """Σ ρ² |a δ − b v_prev|² over the grid (both components): the squared
+    ρ-weighted norm of ξ u̇ at the end of a step, with a = ξ (1+2ω)/((1+ω)Δt),
+    b = ξ ω/(1+ω) for variable-step BDF2 (a = ξ/Δt, b = 0: backward Euler)."""
+    ny, nx = rho.shape
+    total = 0.0
+    for j in range(ny):
+        for i in range(nx):
+            r = rho[j, i]
+            x = a * increment[0, j, i] - b * previous_velocity[0, j, i]
+            y = a * increment[1, j, i] - b * previous_velocity[1, j, i]
+            total += r * r * (x * x + y * y)
+    return total
 
 
 @_jit

@@ -1,6 +1,6 @@
 """Semi-implicit time stepping, the equilibrium test and the integrate() loop.
 
-One step from t to t + Δt (both schemes):
+One step from t to t + Δt (backward Euler; BDF2 below):
 
 1. Phase-field derivatives at t (∇φ, Hessian) and the mechanics
    coefficients for the frozen phase fields.
@@ -23,19 +23,41 @@ One step from t to t + Δt (both schemes):
    S φ on both sides cancels in equilibrium; it bounds the explicit double
    well (|c g''| ≤ 2c) so that steps far above 1/c stay stable.
 
+Second order (``implicit-pcg`` with ``Numerics.time_order = 2``, once the
+previous step is known): the phase fields are first extrapolated to the
+step's end, φ* = (1 + ω) φ − ω φ_prev (ω = Δt/Δt_prev), and steps 1–2 use
+φ* instead of φ, with the variable-step BDF2 mass and right-hand side for
+the mechanics; the phase fields then take the variable-step BDF2 step
+
+    ((1+2ω)/((1+ω)Δt) + S − D Δ) φ⁺ = ((1+ω) φ − ω²/(1+ω) φ_prev)/Δt
+                                       + S φ* + N(φ*, u̇⁺),
+
+u̇⁺ the BDF2 derivative of u. With the phase fields frozen at t instead
+(the coupling of the backward-Euler step), the coupled error stayed first
+order even with BDF2 mechanics. A model with a force term that limits the
+step (the explicit cortical tension) keeps the frozen phase fields: the
+extrapolated shape made its feedback unstable at the limit.
+
 Accuracy control (``Numerics.adaptive``): the path the interface takes
 depends on how the fast mechanical transient (ξ/Y ≈ 5 ms) is resolved, and
 the equilibrium of a curvature-compensated phase field remembers that path.
 A step is therefore accepted only if the advective change of the phase
 fields, max |δ·∇φ|, is at most 1.5 × ``max_phase_change``; otherwise it is
 retried shorter (the phase-field derivatives and the mechanics coefficients
-are reused). The next step grows by at most 2× towards ``Numerics.dt``.
-With this, runs at Δt = 10⁻³ s and 10⁻² s follow the same path.
+are reused, or made again where φ* depends on Δt). The next step grows by
+at most 2× towards ``Numerics.dt``. With this, runs at Δt = 10⁻³ s and
+10⁻² s follow the same path.
 
 The equilibrium residual is ‖ρ r₀‖₂ / ‖ρ b‖₂ with b the driving force
 density (active stress and explicit forces): the force imbalance in the
 cell relative to what drives it. Quasi-static runs end when it is below
-``Numerics.equilibrium_tolerance``.
+``Numerics.equilibrium_tolerance``, measured at the start of a step or,
+with an inner solve, after its mechanics: there the imbalance at the new
+displacement is ξ u̇⁺ (plus what the inner solve left), which measures how
+fast the cell still moves whatever Δt. (At the start of a long step the
+imbalance also holds the phase fields' move during the step before, which
+grows with Δt; the test at the start alone stopped long steps late, after
+a slow creep of the shape, and so at another state than short steps.)
 """
 
 from __future__ import annotations
@@ -88,11 +110,17 @@ class State:
     #: the length of the last step taken, s (0 before the first): BDF2 and the
     #: error estimate need it together with ``velocity``
     previous_dt: float = 0.0
+    #: (ρ, ψ) of the state before, shape (2, ny, nx), and their rfft2: the phase
+    #: fields' BDF2 needs them (kept by ``implicit-pcg`` with ``time_order`` 2)
+    previous_phases: np.ndarray | None = None
+    previous_phase_hats: np.ndarray | None = None
 
     def replace(self, **changes) -> "State":
         """A copy with ``changes``; spectral coefficients of changed fields are dropped."""
         if ("rho" in changes or "psi" in changes) and "phase_hats" not in changes:
             changes["phase_hats"] = None
+        if ("rho" in changes or "psi" in changes) and "previous_phases" not in changes:
+            changes["previous_phases"] = changes["previous_phase_hats"] = None
         if "displacement" in changes and "displacement_hat" not in changes:
             changes["displacement_hat"] = None
         if "displacement" in changes and "velocity" not in changes:
@@ -116,6 +144,11 @@ class StepInfo:
     ffts: int = 0
     #: estimated relative local time error (see ``Numerics.error_tolerance``), NaN if none
     error: float = float("nan")
+    #: equilibrium residual after the step's mechanics, ‖ρ ξ u̇⁺‖/‖ρ b‖ (the force
+    #: imbalance at the new displacement and the old phase fields, which an
+    #: exact implicit solve makes ξ u̇⁺); NaN where the scheme does not give it
+    #: (the constant-reference scheme, whose u̇ is damped by its reference)
+    settled_residual: float = float("nan")
 
 
 class NonFiniteError(FloatingPointError):
@@ -209,6 +242,8 @@ class PreconditionedCG(MechanicsScheme):
     name = "implicit-pcg"
     #: inner solves of axial symmetry that stagnated (BiCGSTAB), this stepper
     stagnations = 0
+    #: ‖r‖ at the end of the last solve (the part of the force balance it left)
+    last_residual_norm = 0.0
     ffts_per_solve = 0
     # preconditioner 6 (r̂, Ĵr, z), operator 8 (strain 3, stress 3, divergence 2)
     ffts_per_iteration = 14
@@ -240,6 +275,7 @@ class PreconditionedCG(MechanicsScheme):
 
         norm0 = math.sqrt(_dot(residual, residual))
         if norm0 == 0.0 or norm0 <= floor:
+            self.last_residual_norm = norm0
             return np.zeros_like(residual), 0, None
         target = max(numerics.cg_tolerance * norm0, floor)
         iterations = 0
@@ -251,6 +287,7 @@ class PreconditionedCG(MechanicsScheme):
 
         increment, r, iterations, done = _start(residual, guess, apply, target)
         if done:
+            self.last_residual_norm = math.sqrt(_dot(r, r))
             return increment, iterations, None
         z, z_hat, rz = precondition(r)
         p, p_hat = z, z_hat
@@ -268,6 +305,7 @@ class PreconditionedCG(MechanicsScheme):
         else:
             logger.warning("CG stopped at cg_max_iterations = %d with relative residual %.3g",
                            numerics.cg_max_iterations, math.sqrt(_dot(r, r)) / norm0)
+        self.last_residual_norm = math.sqrt(_dot(r, r))
         return increment, iterations, None
 
     def _solve_axisymmetric(self, model, mechanics, residual, mass, numerics, floor, guess):
@@ -297,10 +335,12 @@ class PreconditionedCG(MechanicsScheme):
 
         norm0 = math.sqrt(_dot(residual, residual))
         if norm0 == 0.0 or norm0 <= floor:
+            self.last_residual_norm = norm0
             return np.zeros_like(residual), 0, None
         target = max(numerics.cg_tolerance * norm0, floor)
         increment, r, iterations, done = _start(residual, guess, operator, target)
         if done:
+            self.last_residual_norm = math.sqrt(_dot(r, r))
             return increment, iterations, None
         shadow = r.copy()
         rho_old = alpha = omega = 1.0
@@ -353,6 +393,7 @@ class PreconditionedCG(MechanicsScheme):
         else:
             logger.warning("BiCGSTAB stopped at cg_max_iterations = %d with relative residual "
                            "%.3g", numerics.cg_max_iterations, math.sqrt(_dot(r, r)) / norm0)
+        self.last_residual_norm = math.sqrt(_dot(r, r))
         return increment, iterations, None
 
     additive = True
@@ -466,38 +507,91 @@ class Stepper:
         if dt_limit is not None:
             dt = min(dt, dt_limit)
         ffts = self.ffts_per_step
-        if state.phase_hats is None:
+        second_order = (numerics.time_order == 2 and history_known
+                        and self.scheme.name == "implicit-pcg")
+        # BDF2 takes the phase fields to second order as well where the
+        # previous ones are known: the mechanics and the explicit phase-field
+        # terms see them extrapolated to the step's end (see the module docs).
+        # Not with a force term that limits the step (the explicit cortical
+        # tension): through the extrapolated shape it went unstable at its
+        # backward-Euler limit.
+        phase_history = second_order and state.previous_phases is not None \
+            and state.previous_phase_hats is not None and math.isinf(model.step_limit())
+        keep_history = numerics.time_order == 2 and self.scheme.name == "implicit-pcg"
+        current_hats = state.phase_hats
+        if current_hats is None and (phase_history or keep_history):
+            stack = fft.empty_real((2,))
+            stack[0], stack[1] = state.rho, state.psi
+            current_hats = fft.forward(stack)
             ffts += 2
+        elif current_hats is None:
+            ffts += 2  # fields() transforms them
         model.set_time(state.time)  # time-dependent terms (moving plates) at the step's start
-        fields = model.fields(state.rho, state.psi, state.phase_hats)
-        mechanics = model.mechanics(fields)
         u_hat = state.displacement_hat
         if u_hat is None:
             u_hat = fft.forward(state.displacement)
             ffts += 2
-        r0, residual_sq, drive_sq = model.force_residual(state.displacement, u_hat, fields,
-                                                         mechanics)
+
+        def prepare(dt):
+            """Phase fields the step's mechanics and explicit terms see, their
+            derivatives and coefficients, and the force imbalance r₀ at u."""
+            if phase_history:
+                omega = dt / state.previous_dt
+                phases = fft.empty_real((2,))
+                kernels.extrapolate(state.rho, state.psi, state.previous_phases, omega, phases)
+                hats = (1.0 + omega) * current_hats - omega * state.previous_phase_hats
+                fields = model.fields(phases[0], phases[1], hats)
+            else:
+                fields = model.fields(state.rho, state.psi, current_hats)
+            mechanics = model.mechanics(fields)
+            r0, residual_sq, drive_sq = model.force_residual(state.displacement, u_hat, fields,
+                                                             mechanics)
+            return fields, mechanics, r0, residual_sq, drive_sq
+
+        fields, mechanics, r0, residual_sq, drive_sq = prepare(dt)
         residual = self._relative(residual_sq, drive_sq)
         limit = numerics.max_phase_change
         rejected, iterations = 0, 0
         # an inner solve need not go below a tenth of the equilibrium tolerance
         floor = 0.1 * numerics.equilibrium_tolerance * math.sqrt(drive_sq) if drive_sq else 0.0
-        second_order = (numerics.time_order == 2 and history_known
-                        and self.scheme.name == "implicit-pcg")
         error_control = numerics.adaptive and numerics.error_tolerance > 0 and history_known
         inner_solve = self.scheme.ffts_per_iteration > 0
         displacement, velocity = fft.empty_real((2,)), fft.empty_real((2,))
-        phases = ((state.rho, fields.grad_rho, fields.hessian_rho),
-                  (state.psi, fields.grad_psi, fields.hessian_psi))
+        # the advecting velocity u̇⁺: δ/Δt (backward Euler) or the BDF2 derivative
+        rate = fft.empty_real((2,)) if phase_history else velocity
         changes = [0.0, 0.0]
+        current = [fields]
 
         def explicit_part(index, out):
-            # (1/Δt + S − DΔ) φ⁺ = φ/Δt + S φ + N(φ, v), v = δ/Δt; the kernel
-            # also gives max |v·∇φ|, the advective change per unit time
-            phi, grad, hessian = phases[index]
+            # N(φ, u̇⁺) + S φ (φ extrapolated for BDF2); the kernel also gives
+            # max |u̇⁺·∇φ|, the advective change per unit time
+            step_fields = current[0]
+            phi, grad, hessian = ((step_fields.rho, step_fields.grad_rho,
+                                   step_fields.hessian_rho) if index == 0 else
+                                  (step_fields.psi, step_fields.grad_psi,
+                                   step_fields.hessian_psi))
             changes[index] = kernels.phase_explicit(
-                phi, grad, hessian, velocity, cell.diffusion, cell.well_depth,
+                phi, grad, hessian, rate, cell.diffusion, cell.well_depth,
                 self.stabilisation, model._gradient_floor, out)
+
+        def advance(increment, dt, mass, omega):
+            """u⁺, δ/Δt and the advecting velocity; returns (finite, max |u⁺|,
+            Σ ρ² |ξ u̇⁺|² or NaN)."""
+            finite, largest = kernels.advance_displacement(state.displacement, increment, dt,
+                                                           displacement, velocity)
+            friction = cell.friction
+            if phase_history:
+                norm = kernels.bdf2_rate(current[0].rho, increment, state.velocity,
+                                         mass / friction, omega / (1 + omega), rate)
+                return finite, largest, friction * friction * norm
+            if second_order:
+                return finite, largest, kernels.weighted_rate_norm(
+                    current[0].rho, increment, state.velocity, mass,
+                    friction * omega / (1 + omega))
+            if inner_solve:
+                return finite, largest, kernels.weighted_rate_norm(
+                    current[0].rho, increment, increment, mass, 0.0)
+            return finite, largest, float("nan")
 
         while True:
             friction = cell.friction
@@ -508,6 +602,7 @@ class Stepper:
                 mass = friction * (1 + 2 * omega) / ((1 + omega) * dt)
                 rhs = r0 + (friction * omega / (1 + omega)) * state.velocity
             else:
+                omega = 0.0
                 mass, rhs = friction / dt, r0
             guess = None if state.velocity is None or not inner_solve else state.velocity * dt
             increment, its, displacement_hat = self.scheme.solve(
@@ -525,8 +620,7 @@ class Stepper:
                 change = kernels.advective_change(increment, fields.grad_rho, fields.grad_psi)
                 explicit_hat = None
             else:
-                finite, largest = kernels.advance_displacement(state.displacement, increment, dt,
-                                                               displacement, velocity)
+                finite, largest, rate_sq = advance(increment, dt, mass, omega)
                 explicit_hat = fft.forward_each(2, explicit_part)
                 change = dt * max(changes) if not any(c != c for c in changes) else math.nan
             if not math.isfinite(change):
@@ -540,19 +634,34 @@ class Stepper:
                 break
             dt *= shrink
             rejected += 1
+            if phase_history:  # the extrapolation depends on Δt
+                fields, mechanics, r0, residual_sq, drive_sq = prepare(dt)
+                current[0] = fields
+                residual = self._relative(residual_sq, drive_sq)
+                ffts += 18
         if explicit_hat is None:  # dt reached its floor while rejected
-            finite, largest = kernels.advance_displacement(state.displacement, increment, dt,
-                                                           displacement, velocity)
+            finite, largest, rate_sq = advance(increment, dt, mass, omega)
             explicit_hat = fft.forward_each(2, explicit_part)
         phase_hats = fft.empty_spectral((2,))
         phases_finite = [True, True]
+        if phase_history:
+            # variable-step BDF2: ((1+2ω)/((1+ω)Δt) + S − DΔ) φ⁺
+            #   = ((1+ω) φ − ω²/(1+ω) φ_prev)/Δt + N(φ*, u̇⁺) + S φ*
+            weights = ((1 + omega) / dt, omega * omega / ((1 + omega) * dt),
+                       (1 + 2 * omega) / ((1 + omega) * dt))
+            previous_hats = state.previous_phase_hats
+        else:
+            # backward Euler: (1/Δt + S − DΔ) φ⁺ = φ/Δt + N(φ, δ/Δt) + S φ
+            weights = (1.0 / dt, 0.0, 1.0 / dt)
+            previous_hats = current_hats if current_hats is not None else fields.hats
+        phi_hats = current_hats if current_hats is not None else fields.hats
 
         def updated(index, out):
             part = slice(index, index + 1)
             phases_finite[index] = kernels.phase_update(
-                fields.hats[part], explicit_hat[part], 1.0 / dt, self.stabilisation,
-                cell.diffusion, model._kx, model._ky, fft.inverse_scale, phase_hats[part],
-                out[np.newaxis])
+                phi_hats[part], previous_hats[part], explicit_hat[part], *weights,
+                self.stabilisation, cell.diffusion, model._kx, model._ky, fft.inverse_scale,
+                phase_hats[part], out[np.newaxis])
 
         rho_new, psi_new = fft.inverse_each(2, updated)
         self._check(phases_finite, finite, largest, state, dt)
@@ -565,10 +674,18 @@ class Stepper:
             dt_next = min(numerics.dt, dt * max(growth, 0.2))
         else:
             dt_next = numerics.dt
+        previous = (np.stack([state.rho, state.psi]), phi_hats) if keep_history else (None, None)
         new_state = State(rho_new, psi_new, displacement, state.time + dt, state.step + 1,
-                          dt_next, velocity, phase_hats, displacement_hat, dt)
+                          dt_next, velocity, phase_hats, displacement_hat, dt, *previous)
         ffts += iterations * self.scheme.ffts_per_iteration + rejected * self.scheme.ffts_per_solve
-        return new_state, StepInfo(dt, residual, change, rejected, iterations, ffts, error)
+        settled = float("nan")
+        if inner_solve:
+            # ξ u̇⁺ = mass δ − ξ ω/(1+ω) v_prev = r(u⁺, φ) up to what the inner
+            # solve left, which is added (a stagnated solve must not look settled)
+            norm = math.sqrt(rate_sq) + self.scheme.last_residual_norm
+            settled = self._relative(norm * norm, drive_sq)
+        return new_state, StepInfo(dt, residual, change, rejected, iterations, ffts, error,
+                                   settled)
 
     @staticmethod
     def _error_estimate(increment, state, dt):
@@ -650,7 +767,9 @@ def integrate(stepper: Stepper, state: State, t_end: float, *, until_equilibrium
     until_equilibrium : bool
         Stop as soon as the equilibrium residual at the start of a step is
         below ``numerics.equilibrium_tolerance`` (the state then is the
-        equilibrium; no step is taken from it).
+        equilibrium; no step is taken from it), or the residual after a
+        step's mechanics (``StepInfo.settled_residual``, schemes with an
+        inner solve) is (the step's new state is then the equilibrium).
     diagnostics : dict of name -> callable(state) -> float, optional
         Evaluated on the recorded states.
     every : int
@@ -710,10 +829,18 @@ def integrate(stepper: Stepper, state: State, t_end: float, *, until_equilibrium
                 break
             state = new_state
             history.steps += 1
-            if history.steps % every == 0 or state.time >= t_end * (1 - 1e-12):
+            settled = until_equilibrium and info.settled_residual <= tolerance
+            if settled:
+                history.converged = True
+                history.final_residual = info.settled_residual
+            if history.steps % every == 0 or state.time >= t_end * (1 - 1e-12) or settled:
                 record(state, info)
             if output is not None:
                 output.after_step(state, history)
+            if settled:
+                if callback is not None:
+                    callback(state, info)
+                break
             if callback is not None:
                 callback(state, info)
             bar.update(info.dt)

@@ -11,7 +11,7 @@ A run with an output file writes, while it goes,
   are held in memory.
 * a checkpoint ``OUT.checkpoint`` on its own schedule: the whole
   :class:`~spectralcell.stepping.State` (fields, clock, next step, last
-  velocity and the carried spectra), the run's counters and a copy of the
+  velocity, the carried spectra and the previous phase fields), the run's counters and a copy of the
   time series, written to a temporary file and renamed, so a killed write
   leaves the previous checkpoint intact.
 
@@ -349,7 +349,9 @@ def write_checkpoint(path, state, history, *, run_settings: dict, stream_counts,
             "displacement": (("component", "y", "x"), state.displacement)}
     if state.velocity is not None:
         data["velocity"] = (("component", "y", "x"), state.velocity)
-    for name in ("phase_hats", "displacement_hat"):
+    if state.previous_phases is not None:
+        data["previous_phases"] = (("component", "y", "x"), state.previous_phases)
+    for name in ("phase_hats", "displacement_hat", "previous_phase_hats"):
         value = getattr(state, name)
         if value is not None:
             data[f"{name}_real"] = (("component", "ky", "kx"), value.real)
@@ -404,11 +406,14 @@ def read_checkpoint(path):
         return np.ascontiguousarray(ds[f"{name}_real"].values + 1j * ds[f"{name}_imag"].values)
 
     velocity = np.ascontiguousarray(ds["velocity"].values) if "velocity" in ds else None
+    previous = (np.ascontiguousarray(ds["previous_phases"].values)
+                if "previous_phases" in ds else None)
     state = State(np.ascontiguousarray(ds["rho"].values), np.ascontiguousarray(ds["psi"].values),
                   np.ascontiguousarray(ds["displacement"].values), float(ds.attrs["time"]),
                   int(ds.attrs["step"]), float(ds.attrs["dt"]), velocity,
                   spectrum("phase_hats"), spectrum("displacement_hat"),
-                  float(ds.attrs.get("previous_dt", 0.0)))
+                  float(ds.attrs.get("previous_dt", 0.0)), previous,
+                  spectrum("previous_phase_hats"))
     series = {name[len("series_"):]: ds[name].values for name in ds.data_vars
               if name.startswith("series_")}
     return (state, json.loads(ds.attrs["history"]), json.loads(ds.attrs["run"]),

@@ -78,3 +78,29 @@ def test_bdf2_is_second_order_where_euler_is_not():
     exact = float(failure(dt=0.002, adaptive=0).relaxation_time)
     assert tau[2] == pytest.approx(exact, rel=0.01)
     assert abs(tau[1] / exact - 1) > 0.03
+
+
+def test_long_steps_and_short_steps_end_the_contraction_in_the_same_state():
+    """The contracted hexagon keeps creeping slowly after it meets the force
+    tolerance (⟨|u|⟩ +2 % over the next 6 s). Fixed steps of 10⁻³ s meet it
+    at t ≈ 0.17 s; error-controlled steps up to 0.1 s used to meet it only
+    seconds later, since the residual at the start of a long step holds the
+    phase fields' move during the step before (⟨|u|⟩ 2.1 % apart). Measured
+    after the mechanics (ξ u̇, StepInfo.settled_residual) the test does not
+    depend on Δt: now 0.3 % apart (and the plateau of the whole experiment
+    −0.9 % off in benchmarks/adhesion_failure.py, where it was −2.7 %)."""
+    from spectralcell.protocols import Stage
+
+    def contraction(**settings):
+        run = sc.setups.adhesion_failure(**{**SMALL, **settings})
+        first = run.stages[0]
+        run.stages = (Stage(first.name, first.duration, True, first.changes),)
+        ds = run.execute(progress=False)
+        assert int(ds.converged) == 1
+        return ds
+
+    short = contraction(dt=1e-3, adaptive=0)
+    long = contraction(dt=0.1, error_tolerance=3e-3)
+    assert float(long.time[-1]) < 2 * float(short.time[-1])
+    assert float(long.mean_displacement[-1]) == pytest.approx(
+        float(short.mean_displacement[-1]), rel=0.006)

@@ -89,8 +89,9 @@ def test_phase_explicit_and_update(setting):
     symbol = 1 / 0.01 + 20.0 + cell.diffusion * model.grid.k_squared
     expected_hat = (phi_hat / 0.01 + explicit_hat) / symbol
     kept = np.empty_like(explicit_hat)
-    finite = kernels.phase_update(phi_hat, explicit_hat.copy(), 1 / 0.01, 20.0, cell.diffusion,
-                                  model._kx, model._ky, 0.25, kept, explicit_hat)
+    finite = kernels.phase_update(phi_hat, phi_hat, explicit_hat.copy(), 1 / 0.01, 0.0, 1 / 0.01,
+                                  20.0, cell.diffusion, model._kx, model._ky, 0.25, kept,
+                                  explicit_hat)
     np.testing.assert_allclose(kept, expected_hat, rtol=1e-12)
     np.testing.assert_allclose(explicit_hat, 0.25 * expected_hat, rtol=1e-12)
     assert finite
@@ -99,8 +100,21 @@ def test_phase_explicit_and_update(setting):
     for bad_value in (np.nan, np.inf, 1e306 * (1 + 1j)):
         bad = phi_hat.copy()
         bad[1, 2, 3] = bad_value * 0.01  # ×Δt: phase_update multiplies φ̂ by 1/Δt
-        assert not kernels.phase_update(bad, np.zeros_like(bad), 1 / 0.01, 20.0, cell.diffusion,
-                                        model._kx, model._ky, 0.25, kept, np.empty_like(bad))
+        assert not kernels.phase_update(bad, bad, np.zeros_like(bad), 1 / 0.01, 0.0, 1 / 0.01,
+                                        20.0, cell.diffusion, model._kx, model._ky, 0.25, kept,
+                                        np.empty_like(bad))
+    # variable-step BDF2 (ω = 0.5): ((1+2ω)/((1+ω)Δt) + S + D k²) φ̂⁺
+    #   = (1+ω)/Δt φ̂ − ω²/((1+ω)Δt) φ̂_prev + Ê
+    omega, dt = 0.5, 0.01
+    previous = 0.7 * phi_hat
+    kernels.phase_update(phi_hat, previous, explicit_hat.copy(), (1 + omega) / dt,
+                         omega ** 2 / ((1 + omega) * dt), (1 + 2 * omega) / ((1 + omega) * dt),
+                         20.0, cell.diffusion, model._kx, model._ky, 0.25, kept,
+                         np.empty_like(kept))
+    expected_bdf2 = ((1 + omega) / dt * phi_hat - omega ** 2 / ((1 + omega) * dt) * previous
+                     + explicit_hat) / ((1 + 2 * omega) / ((1 + omega) * dt) + 20.0
+                                        + cell.diffusion * model.grid.k_squared)
+    np.testing.assert_allclose(kept, expected_bdf2, rtol=1e-12)
 
 
 def test_helpers_and_checks(setting):

@@ -53,3 +53,38 @@ def test_repeated_solver_warnings_are_logged_at_powers_of_ten():
 
     logged = [n for n in range(1, 2001) if _power_of_ten(n)]
     assert logged == [1, 10, 100, 1000]
+
+
+def test_coupled_step_is_second_order_in_time():
+    """With BDF2 (``time_order`` 2) the phase fields are extrapolated for the
+    mechanics and take a BDF2 step too, so the coupled error falls at least
+    4× per halving of Δt (measured 5.6 and 6.1 here); backward Euler
+    (``time_order`` 1) falls 2×. Measured on
+    the adhered disk's relaxation from a state 0.05 s after the start (no
+    history: the first step is backward Euler in both), against Δt/32.
+    Before the phase fields were coupled at second order, BDF2's phase
+    error also fell only 2× per halving."""
+    import dataclasses
+
+    import spectralcell as sc
+    from spectralcell.stepping import integrate
+
+    base = dict(domain_size=36.0, cell_radius=10.0, grid=48, interface_width=1.5)
+    run = sc.setups.adhered_disk(**base, dt=1e-3, adaptive=0)
+    start, _ = integrate(run.stepper, run.state, 0.05, progress=False)
+    # no history (velocity, previous phases), and the next step is each run's own Δt
+    start = start.replace(displacement=start.displacement.copy(), dt=0.0)
+    span = 0.2
+
+    def final(steps, order):
+        other = sc.setups.adhered_disk(**base, dt=span / steps, adaptive=0, time_order=order)
+        other.stepper.numerics = dataclasses.replace(other.stepper.numerics, cg_tolerance=1e-8)
+        state, history = integrate(other.stepper, start, start.time + span, progress=False)
+        assert history.steps == steps
+        return state.rho
+
+    for order, low, high in ((2, 3.3, 10.0), (1, 1.7, 2.4)):
+        reference = final(256, order)
+        errors = [np.abs(final(n, order) - reference).max() for n in (8, 16, 32)]
+        ratios = np.array(errors[:-1]) / np.array(errors[1:])
+        assert np.all((ratios > low) & (ratios < high)), (order, errors, ratios)
