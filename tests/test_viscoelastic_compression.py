@@ -21,7 +21,9 @@ def quasi_static():
 
 def test_zero_velocity_is_the_quasi_static_plate_compression(quasi_static):
     ds = quasi_static
-    reference = sc.setups.plate_compression(**SMALL, plate_step=0.15).execute(progress=False)
+    # (viscoelastic-compression resolves the time error further by default)
+    reference = sc.setups.plate_compression(**SMALL, plate_step=0.15,
+                                            error_tolerance=3e-5).execute(progress=False)
     np.testing.assert_array_equal(ds.plate_force.values, reference.plate_force.values)
     np.testing.assert_array_equal(ds.compression.values, reference.compression.values)
     assert float(ds.effective_modulus) == float(reference.effective_modulus)
@@ -93,10 +95,12 @@ def test_stopped_and_resumed_mid_motion_gives_the_same_numbers(tmp_path, monkeyp
     parameters = dict(SMALL, plate_velocity=2.5)
     reference = sc.setups.viscoelastic_compression(**parameters).execute(progress=False)
     real, calls = Stepper.step, []
+    stop_at = int(reference.steps) // 2  # while the plates move
+    assert stop_at > 100  # after the first checkpoint
 
     def step(self, *args, **kwargs):
         calls.append(1)
-        if len(calls) == 450:
+        if len(calls) == stop_at:
             raise KeyboardInterrupt
         return real(self, *args, **kwargs)
 
@@ -171,15 +175,15 @@ def test_relaxation_energies_decay_as_one_exponential_and_balance(relaxation):
 
 def test_relaxation_compresses_as_plate_compression_does(relaxation):
     """The quasi-static part is the plate-compression run to the same
-    compression (with the relaxation mode's tighter inner solve): same curve,
-    same E_eff."""
+    compression (with the relaxation mode's tighter inner solve and time
+    error tolerance): same curve, same E_eff."""
     import dataclasses
 
     from spectralcell.setups.viscoelastic_compression import RELAXATION_CG_TOLERANCE
 
     keys = {k: v for k, v in RELAX.items()
             if k not in ("mode", "release_duration", "compression_limit")}
-    run = sc.setups.plate_compression(**keys)
+    run = sc.setups.plate_compression(**keys, error_tolerance=3e-5)
     run.stepper.numerics = dataclasses.replace(run.stepper.numerics,
                                                cg_tolerance=RELAXATION_CG_TOLERANCE)
     reference = run.execute(progress=False)

@@ -94,10 +94,12 @@ PARAMETERS = {p.name: p for p in (
     Parameter("fit_from", 0.02, "1", 0.0, 0.5,
               doc="the law is fitted for δ/(2R_C) >= fit_from"),
     # the equilibrium after each plate step depends on the path of the
-    # interface through the transient; resolving it to 3·10⁻⁵ (local error of
-    # u per step) keeps the forces within 0.3 % of the dt → 0 limit
+    # interface through the transient; with the BDF2 coupling of the phase
+    # fields a local error of 10⁻³ of u per step keeps the forces within
+    # 0.15 % of fixed steps of 10⁻⁴ s (the first-order coupling needed 3·10⁻⁵
+    # for 0.2 %)
     *numerics_parameters(1e-3, "relative force residual that ends each step",
-                         error_tolerance=3e-5),
+                         error_tolerance=1e-3),
 )}
 
 def _diagnostic_units(axisymmetric: bool) -> dict:

@@ -2,14 +2,17 @@
 plates that move together at a constant velocity.
 
 The cell, the plates and the numerics are those of ``plate-compression``
-(:mod:`spectralcell.setups.plate_compression`, built by it). With
+(:mod:`spectralcell.setups.plate_compression`, built by it), except the
+time-error tolerance: ``error_tolerance`` is 3·10⁻⁵ here (10⁻³ there), for
+the relaxation's energy identity. With
 ``plate_velocity`` v > 0 each plate moves towards the centre at v (µm/s)
 from the start (a :class:`~spectralcell.protocols.PlateVelocity` stage)
 until the cell is compressed by ``max_compression`` of 2R_C; the cell
 cannot relax while it is pressed, so the force at a given compression grows
 with v (the friction ξ makes the solid a Kelvin–Voigt body). With v = 0 the
 plates close quasi-statically, one grid spacing at a time to equilibrium,
-and the run is the plate-compression run (the same curve).
+and the run is the plate-compression run with the same parameters (the
+same curve).
 
 Outputs, besides those of every run: ``plate_force(time)`` with the
 coordinate ``compression(time)`` = δ/(2R_C), δ = H₀ − H(t) (v > 0; for
@@ -96,6 +99,10 @@ PARAMETERS = {
                                        "time with δ/(2R_C) <= this"),
     **{name: parameter for name, parameter in _plates.PARAMETERS.items()
        if name not in _NOT_HERE},
+    # the energy identity of the relaxation needs the time error resolved
+    # further than the plate forces do: 3·10⁻⁵ closes it to 4·10⁻⁴, the
+    # plate-compression default 10⁻³ only to 4·10⁻³
+    "error_tolerance": dataclasses.replace(_plates.PARAMETERS["error_tolerance"], default=3e-5),
 }
 
 
