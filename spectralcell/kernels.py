@@ -163,6 +163,17 @@ def force_residual(divergence, stiffness, u, rho, psi, grad_rho, grad_psi, contr
 
 
 @_jit
+def _reference_pair(a, b, kxi, kyj, inverse_k2, mass, longitudinal_modulus, mu_ref):
+    """(m + μ|k|² + (λ + μ) k kᵀ)⁻¹ (a, b) at one wavevector (see
+    :func:`reference_inverse`)."""
+    k2 = kxi * kxi + kyj * kyj
+    transverse = 1.0 / (mass + mu_ref * k2)
+    longitudinal = 1.0 / (mass + longitudinal_modulus * k2)
+    projection = (kxi * a + kyj * b) * (inverse_k2 * (longitudinal - transverse))
+    return transverse * a + projection * kxi, transverse * b + projection * kyj
+
+
+@_jit
 def reference_inverse(vector_hat, kxd, kyd, inverse_k2, mass, lam_ref, mu_ref):
     """In place: v̂ ← (1 − k̂k̂ᵀ) v̂/(m + μ|k|²) + k̂k̂ᵀ v̂/(m + (λ + 2μ)|k|²),
     the inverse of m 1 + μ|k|² 1 + (λ + μ) k kᵀ (m includes K_ref).
@@ -171,17 +182,10 @@ def reference_inverse(vector_hat, kxd, kyd, inverse_k2, mass, lam_ref, mu_ref):
     ny, nk = vector_hat.shape[1], vector_hat.shape[2]
     longitudinal_modulus = lam_ref + 2.0 * mu_ref
     for j in range(ny):
-        kyj = kyd[j]
         for i in range(nk):
-            kxi = kxd[i]
-            k2 = kxi * kxi + kyj * kyj
-            a = vector_hat[0, j, i]
-            b = vector_hat[1, j, i]
-            transverse = 1.0 / (mass + mu_ref * k2)
-            longitudinal = 1.0 / (mass + longitudinal_modulus * k2)
-            projection = (kxi * a + kyj * b) * (inverse_k2[j, i] * (longitudinal - transverse))
-            vector_hat[0, j, i] = transverse * a + projection * kxi
-            vector_hat[1, j, i] = transverse * b + projection * kyj
+            vector_hat[0, j, i], vector_hat[1, j, i] = _reference_pair(
+                vector_hat[0, j, i], vector_hat[1, j, i], kxd[i], kyd[j], inverse_k2[j, i],
+                mass, longitudinal_modulus, mu_ref)
 
 
 @_jit
@@ -194,17 +198,9 @@ def reference_solve(vector_hat, base_hat, kxd, kyd, inverse_k2, mass, lam_ref, m
     ny, nk = vector_hat.shape[1], vector_hat.shape[2]
     longitudinal_modulus = lam_ref + 2.0 * mu_ref
     for j in range(ny):
-        kyj = kyd[j]
         for i in range(nk):
-            kxi = kxd[i]
-            k2 = kxi * kxi + kyj * kyj
-            a = vector_hat[0, j, i]
-            b = vector_hat[1, j, i]
-            transverse = 1.0 / (mass + mu_ref * k2)
-            longitudinal = 1.0 / (mass + longitudinal_modulus * k2)
-            projection = (kxi * a + kyj * b) * (inverse_k2[j, i] * (longitudinal - transverse))
-            da = transverse * a + projection * kxi
-            db = transverse * b + projection * kyj
+            da, db = _reference_pair(vector_hat[0, j, i], vector_hat[1, j, i], kxd[i], kyd[j],
+                                     inverse_k2[j, i], mass, longitudinal_modulus, mu_ref)
             vector_hat[0, j, i] = scale * da
             vector_hat[1, j, i] = scale * db
             total_hat[0, j, i] = base_hat[0, j, i] + da
@@ -313,7 +309,8 @@ def extrapolate(rho, psi, previous, omega, out):
 @_jit
 def bdf2_rate(rho, increment, previous_velocity, a, b, out):
     """out = a δ − b v_prev, the variable-step BDF2 derivative u̇⁺ (a =
-    (1+2ω)/((1+ω)Δt), b = ω/(1+ω)); returns Σ ρ² |out|²."""
+    (1+2ω)/((1+ω)Δt), b = ω/(1+ω); backward Euler: a = 1/Δt, b = 0);
+    returns Σ ρ² |out|², the squared ρ-weighted norm."""
     ny, nx = rho.shape
     total = 0.0
     for j in range(ny):
@@ -347,22 +344,6 @@ def advance_displacement(u, increment, dt, out, velocity):
                 elif not a <= largest:
                     finite = False
     return finite and largest < np.inf, largest
-
-
-@_jit
-def weighted_rate_norm(rho, increment, previous_velocity, a, b):
-    """Σ ρ² |a δ − b v_prev|² over the grid (both components): the squared
-    ρ-weighted norm of ξ u̇ at the end of a step, with a = ξ (1+2ω)/((1+ω)Δt),
-    b = ξ ω/(1+ω) for variable-step BDF2 (a = ξ/Δt, b = 0: backward Euler)."""
-    ny, nx = rho.shape
-    total = 0.0
-    for j in range(ny):
-        for i in range(nx):
-            r = rho[j, i]
-            x = a * increment[0, j, i] - b * previous_velocity[0, j, i]
-            y = a * increment[1, j, i] - b * previous_velocity[1, j, i]
-            total += r * r * (x * x + y * y)
-    return total
 
 
 @_jit

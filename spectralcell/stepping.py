@@ -144,10 +144,11 @@ class StepInfo:
     ffts: int = 0
     #: estimated relative local time error (see ``Numerics.error_tolerance``), NaN if none
     error: float = float("nan")
-    #: equilibrium residual after the step's mechanics, ‖ρ ξ u̇⁺‖/‖ρ b‖ (the force
-    #: imbalance at the new displacement and the old phase fields, which an
-    #: exact implicit solve makes ξ u̇⁺); NaN where the scheme does not give it
-    #: (the constant-reference scheme, whose u̇ is damped by its reference)
+    #: equilibrium residual after the step's mechanics, ‖ρ ξ u̇⁺‖/‖ρ b‖ plus the
+    #: norm the inner solve left (the force imbalance at the new displacement
+    #: and the phase fields the mechanics saw, which an exact implicit solve
+    #: makes ξ u̇⁺); NaN where the scheme does not give it (the
+    #: constant-reference scheme, whose u̇ is damped by its reference)
     settled_residual: float = float("nan")
 
 
@@ -580,18 +581,18 @@ class Stepper:
             finite, largest = kernels.advance_displacement(state.displacement, increment, dt,
                                                            displacement, velocity)
             friction = cell.friction
-            if phase_history:
-                norm = kernels.bdf2_rate(current[0].rho, increment, state.velocity,
-                                         mass / friction, omega / (1 + omega), rate)
-                return finite, largest, friction * friction * norm
+            if not inner_solve:
+                return finite, largest, float("nan")
+            # the rate of a step without phase history only measures (rate
+            # is then the velocity array itself: write elsewhere)
+            out = rate if phase_history else fft.empty_real((2,))
             if second_order:
-                return finite, largest, kernels.weighted_rate_norm(
-                    current[0].rho, increment, state.velocity, mass,
-                    friction * omega / (1 + omega))
-            if inner_solve:
-                return finite, largest, kernels.weighted_rate_norm(
-                    current[0].rho, increment, increment, mass, 0.0)
-            return finite, largest, float("nan")
+                norm = kernels.bdf2_rate(current[0].rho, increment, state.velocity,
+                                         mass / friction, omega / (1 + omega), out)
+            else:
+                norm = kernels.bdf2_rate(current[0].rho, increment, increment, 1.0 / dt, 0.0,
+                                         out)
+            return finite, largest, friction * friction * norm
 
         while True:
             friction = cell.friction
