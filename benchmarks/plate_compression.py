@@ -1,8 +1,9 @@
 """Time to solution of a quasi-static force–compression curve (set-up 4).
 
 Runs the same plate compression twice: with the set-up's adaptive steps
-(dt ≤ ``--dt``, local error control) and with the fixed reference step of
-MODEL.md's confinement set-ups, dt = 10⁻⁴ s. Prints JSON with the steps,
+(dt ≤ ``--dt``, local error control, its loose inner solve) and with the
+fixed reference step of MODEL.md's confinement set-ups, dt = 10⁻⁴ s (inner
+solve to the library's default 3·10⁻²). Prints JSON with the steps,
 the wall time, the FFT count and the largest relative difference of the
 plate forces at the end of the steps. The wall times are from one process,
 one after the other: compare their ratio, not the seconds (shared machine).
@@ -45,8 +46,10 @@ def main(argv=None):
     base = dict(grid=args.grid, geometry=args.geometry, stiffness_ratio=args.stiffness_ratio,
                 **({} if args.full else SMALL))
     adaptive, adaptive_wall = run(dict(base, dt=args.dt))
+    # the reference: fixed steps, no error control, and the library's default
+    # inner-solve tolerance (3·10⁻²; the set-up's 0.3 is for long steps)
     reference, reference_wall = run(dict(base, dt=args.reference_dt, adaptive=0,
-                                         error_tolerance=0.0))
+                                         error_tolerance=0.0, cg_tolerance=3e-2))
     difference = np.abs(adaptive.plate_force.values / reference.plate_force.values - 1)
     print(json.dumps({
         "benchmark": "plate_compression", "grid": args.grid, "geometry": args.geometry,

@@ -21,9 +21,10 @@ def quasi_static():
 
 def test_zero_velocity_is_the_quasi_static_plate_compression(quasi_static):
     ds = quasi_static
-    # (viscoelastic-compression resolves the time error further by default)
-    reference = sc.setups.plate_compression(**SMALL, plate_step=0.15,
-                                            error_tolerance=3e-5).execute(progress=False)
+    # (viscoelastic-compression resolves the time error and the inner solve
+    # further by default)
+    reference = sc.setups.plate_compression(**SMALL, plate_step=0.15, error_tolerance=3e-5,
+                                            cg_tolerance=3e-2).execute(progress=False)
     np.testing.assert_array_equal(ds.plate_force.values, reference.plate_force.values)
     np.testing.assert_array_equal(ds.compression.values, reference.compression.values)
     assert float(ds.effective_modulus) == float(reference.effective_modulus)

@@ -61,10 +61,10 @@ class Parameter:
 
 
 def numerics_parameters(equilibrium_tolerance: float, tolerance_doc: str,
-                        error_tolerance: float = 0.0) -> tuple:
+                        error_tolerance: float = 0.0, cg_tolerance: float = 3e-2) -> tuple:
     """The numerical parameters every set-up declares (Numerics, see
     :class:`spectralcell.params.Numerics`), with the set-up's default
-    equilibrium tolerance (and local time-error tolerance)."""
+    equilibrium tolerance (and local time-error and inner-solve tolerances)."""
     from ..params import SCHEMES
 
     return (
@@ -80,6 +80,9 @@ def numerics_parameters(equilibrium_tolerance: float, tolerance_doc: str,
                   doc="with adaptive: relative local time error per step (0: no error control)"),
         Parameter("time_order", 2, "1", 1, 2, integer=True,
                   doc="mechanics time stepping: 1 backward Euler, 2 BDF2 (implicit-pcg)"),
+        Parameter("cg_tolerance", cg_tolerance, "1", 0.0, 1.0, low_open=True,
+                  doc="implicit-pcg: each step's inner solve stops at this fraction of "
+                      "its initial residual"),
         Parameter("fft_backend", "auto", choices=("auto", "pyfftw", "scipy"), doc="FFT library"),
         Parameter("fft_threads", 1, "1", 1, 256, integer=True, doc="threads per FFT"),
     )
@@ -133,6 +136,7 @@ def numerics_from(p: dict):
                     equilibrium_tolerance=p["equilibrium_tolerance"],
                     max_phase_change=p["max_phase_change"], adaptive=p["adaptive"],
                     error_tolerance=p["error_tolerance"], time_order=p["time_order"],
+                    cg_tolerance=p["cg_tolerance"],
                     fft_backend=p["fft_backend"], fft_threads=p["fft_threads"])
 
 

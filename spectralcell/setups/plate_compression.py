@@ -98,8 +98,10 @@ PARAMETERS = {p.name: p for p in (
     # fields a local error of 10⁻³ of u per step keeps the forces within
     # 0.15 % of fixed steps of 10⁻⁴ s (the first-order coupling needed 3·10⁻⁵
     # for 0.2 %)
+    # and the quasi-static relaxation needs no accurate inner solve per step:
+    # 0.3 of the initial residual halves the wall time (forces within 0.15 %)
     *numerics_parameters(1e-3, "relative force residual that ends each step",
-                         error_tolerance=1e-3),
+                         error_tolerance=1e-3, cg_tolerance=0.3),
 )}
 
 def _diagnostic_units(axisymmetric: bool) -> dict:

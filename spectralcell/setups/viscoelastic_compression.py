@@ -4,7 +4,8 @@ plates that move together at a constant velocity.
 The cell, the plates and the numerics are those of ``plate-compression``
 (:mod:`spectralcell.setups.plate_compression`, built by it), except the
 time-error tolerance: ``error_tolerance`` is 3·10⁻⁵ here (10⁻³ there), for
-the relaxation's energy identity. With
+the relaxation's energy identity, and ``cg_tolerance`` 3·10⁻² (0.3 there:
+moving plates are a dynamic run). With
 ``plate_velocity`` v > 0 each plate moves towards the centre at v (µm/s)
 from the start (a :class:`~spectralcell.protocols.PlateVelocity` stage)
 until the cell is compressed by ``max_compression`` of 2R_C; the cell
@@ -50,8 +51,9 @@ the removal) with their R², ``relaxation_time`` τ_R the mean of the two,
 * ``energy_balance_error``, the model's energy identity: max over the
   relaxation of |E_ε + E_γ + D − W − (E_ε + E_γ)(0)|/(E_ε + E_γ)(0). It is
   zero for the exact dynamics; the run solves each step's force balance to
-  ``RELAXATION_CG_TOLERANCE`` (10⁻³; the default 3·10⁻² of the other runs
-  leaves a drift of 1–2 %), and then it is about 5·10⁻⁴;
+  ``RELAXATION_CG_TOLERANCE`` (10⁻³, or ``cg_tolerance`` if that is
+  smaller; the default 3·10⁻² of the other runs leaves a drift of 1–2 %),
+  and then it is about 4·10⁻⁴;
 * ``strain_dissipation_balance_error``, MODEL.md's E_ε + D = E_0 taken
   literally: max |E_ε + D − E_0|/E_0. It misses E_γ(0) and W, which are
   diffuse-interface effects: the compressed cell's displacement reaches
@@ -103,6 +105,9 @@ PARAMETERS = {
     # further than the plate forces do: 3·10⁻⁵ closes it to 4·10⁻⁴, the
     # plate-compression default 10⁻³ only to 4·10⁻³
     "error_tolerance": dataclasses.replace(_plates.PARAMETERS["error_tolerance"], default=3e-5),
+    # moving plates are a dynamic run: its inner solves stay at the usual 3·10⁻²
+    # (the relaxation mode solves to RELAXATION_CG_TOLERANCE or below)
+    "cg_tolerance": dataclasses.replace(_plates.PARAMETERS["cg_tolerance"], default=3e-2),
 }
 
 
@@ -174,8 +179,8 @@ RELAXATION_CG_TOLERANCE = 1e-3
 
 def _add_relaxation(run: Run, p: dict):
     """Append the release stage and the energy diagnostics to a quasi-static run."""
-    run.stepper.numerics = dataclasses.replace(run.stepper.numerics,
-                                               cg_tolerance=RELAXATION_CG_TOLERANCE)
+    run.stepper.numerics = dataclasses.replace(
+        run.stepper.numerics, cg_tolerance=min(p["cg_tolerance"], RELAXATION_CG_TOLERANCE))
     model = run.model
     grid, geometry, cell = model.grid, model.geometry, model.cell
     weight = geometry.volume_weight(grid)
