@@ -74,11 +74,14 @@ def test_snapshots_at_the_end_of_every_step(reference):
     np.testing.assert_array_equal(ds.rho_snapshot.values[-1], ds.rho.values)
 
 
-@pytest.mark.parametrize("change", [dict(dt=0.002), dict(equilibrium_tolerance=1e-4)],
-                         ids=["dt", "equilibrium_tolerance"])
+@pytest.mark.parametrize("change", [dict(dt=0.002), dict(equilibrium_tolerance=1e-4),
+                                    dict(cg_tolerance=3e-3)],
+                         ids=["dt", "equilibrium_tolerance", "cg_tolerance"])
 def test_quasi_static_forces_do_not_depend_on_dt_or_tolerance(change):
     """The issue's check: within 1 % (the step's local error is controlled,
-    error_tolerance = 3e-5; without it dt = 0.01 s is 3 % off)."""
+    error_tolerance = 10⁻³ with the BDF2 coupling; without control dt =
+    0.01 s was 3 % off with the first-order one). The set-up's loose inner
+    solve (cg_tolerance = 0.3) gives the forces of a tight one too."""
     base = sc.setups.plate_compression(**SMALL).execute(progress=False)
     other = sc.setups.plate_compression(**SMALL, **change).execute(progress=False)
     np.testing.assert_allclose(other.plate_force.values, base.plate_force.values, rtol=0.01)
