@@ -1,6 +1,7 @@
 """Cost of the adhered-disk set-up (MODEL.md 1a): one line of JSON.
 
     python benchmarks/adhered_disk.py --grid 512 [--scheme semi-implicit] [--dt 0.01]
+        [--cg-tolerance 0.03]
 
 Fields:
 
@@ -67,12 +68,16 @@ def main(argv=None):
     parser.add_argument("--tolerance", type=float, default=None,
                         help="equilibrium tolerance of the run (default: the set-up's)")
     parser.add_argument("--threads", type=int, default=1)
+    parser.add_argument("--cg-tolerance", type=float, default=None,
+                        help="implicit-pcg inner-solve tolerance (default: the set-up's)")
     args = parser.parse_args(argv)
 
     settings = dict(grid=args.grid, scheme=args.scheme, dt=args.dt, t_end=args.t_end,
                     fft_threads=args.threads)
     if args.tolerance is not None:
         settings["equilibrium_tolerance"] = args.tolerance
+    if args.cg_tolerance is not None:
+        settings["cg_tolerance"] = args.cg_tolerance
     run = sc.setups.adhered_disk(**settings)
     model, stepper = run.model, run.stepper
     grid = model.grid
