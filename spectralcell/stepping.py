@@ -167,13 +167,17 @@ def _dot(a, b) -> float:
 def _start(residual, guess, apply, target):
     """Start of an inner solve: ``(increment, r, iterations, done)`` from the
     extrapolated increment of the previous step (``guess``, one operator
-    application) or from zero; ``done`` when the guess already meets
-    ``target``."""
+    application) or from zero (also when the guess leaves a larger residual
+    than zero does); ``done`` when the guess already meets ``target``."""
     if guess is None:
         return np.zeros_like(residual), residual.copy(), 0, False
     increment = guess.copy()
     r = residual - apply(increment)
-    return increment, r, 1, math.sqrt(_dot(r, r)) <= target
+    norm_sq = _dot(r, r)
+    if norm_sq > _dot(residual, residual):
+        # the guess is worse than none (the velocity turned): start from zero
+        return np.zeros_like(residual), residual.copy(), 1, False
+    return increment, r, 1, math.sqrt(norm_sq) <= target
 
 
 def _power_of_ten(count: int) -> bool:
@@ -343,28 +347,46 @@ class PreconditionedCG(MechanicsScheme):
         if done:
             self.last_residual_norm = math.sqrt(_dot(r, r))
             return increment, iterations, None
+        # BiCGSTAB's residual is not monotone and it can stagnate where the
+        # outside of the cell is nearly free: keep the best iterate, and when
+        # 100 iterations brought no 1 % gain restart from it with a fresh
+        # shadow residual (up to ``restarts`` times), then stop with the best
+        best_increment, best_r = increment.copy(), r.copy()
+        best = best_exact = math.sqrt(_dot(r, r))
+        since_best, restarts = 0, 0
         shadow = r.copy()
         rho_old = alpha = omega = 1.0
         v = np.zeros_like(r)
         p = np.zeros_like(r)
-        best, since_best = norm0, 0
         while iterations < numerics.cg_max_iterations:
-            # BiCGSTAB can stagnate where the outside of the cell is nearly
-            # free: stop when 100 iterations brought no 1 % gain (the time
-            # step goes on with the increment, as after an inexact solve)
             norm = math.sqrt(_dot(r, r))
+            if norm < best_exact:
+                best_exact = norm
+                best_increment[...] = increment
+                best_r[...] = r
             if norm < 0.99 * best:
                 best, since_best = norm, 0
             elif since_best >= 100:
+                if restarts < self.restarts:
+                    restarts += 1
+                    increment[...] = best_increment
+                    r = best_r.copy()
+                    shadow = r.copy()
+                    rho_old = alpha = omega = 1.0
+                    v, p = np.zeros_like(r), np.zeros_like(r)
+                    best, since_best = best_exact, 0
+                    continue
                 self.stagnations += 1
                 # a long axisymmetric run can stagnate hundreds of times: log the
                 # 1st, 10th, 100th, ... (each with the count so far), not every one
                 count = self.stagnations
                 if _power_of_ten(count):
                     logger.warning("BiCGSTAB stagnated at a relative residual of %.3g after "
-                                   "%d iterations (%d time%s in this run so far; logged at "
-                                   "the 1st, 10th, 100th, ...)", norm / norm0, iterations,
-                                   count, "" if count == 1 else "s")
+                                   "%d iterations and %d restart%s (%d time%s in this run so "
+                                   "far; logged at the 1st, 10th, 100th, ...)",
+                                   best_exact / norm0, iterations, restarts,
+                                   "" if restarts == 1 else "s", count,
+                                   "" if count == 1 else "s")
                 break
             since_best += 2
             rho = _dot(shadow, r)
@@ -393,11 +415,16 @@ class PreconditionedCG(MechanicsScheme):
             rho_old = rho
         else:
             logger.warning("BiCGSTAB stopped at cg_max_iterations = %d with relative residual "
-                           "%.3g", numerics.cg_max_iterations, math.sqrt(_dot(r, r)) / norm0)
+                           "%.3g", numerics.cg_max_iterations,
+                           min(best_exact, math.sqrt(_dot(r, r))) / norm0)
+        if math.sqrt(_dot(r, r)) > best_exact:
+            increment, r = best_increment, best_r
         self.last_residual_norm = math.sqrt(_dot(r, r))
         return increment, iterations, None
 
     additive = True
+    #: restarts of a stagnated BiCGSTAB solve (axial symmetry) from its best iterate
+    restarts = 2
     #: fraction of the stiffest moduli taken as the Fourier reference (CG is
     #: stable with any; a softer reference suits the soft cytoplasm better)
     reference_factor = 0.05

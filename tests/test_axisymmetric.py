@@ -98,6 +98,30 @@ def test_inner_solve_inverts_the_operator():
         np.testing.assert_allclose(solution, u, atol=1e-6 * np.abs(u).max())
 
 
+def test_inner_solve_ignores_a_guess_worse_than_none():
+    """A guess (the previous step's velocity × Δt) that leaves a larger
+    residual than zero does, as after the velocity turned, is dropped: the
+    solve costs what it costs from zero plus the one operator application
+    that tested the guess (from −5δ BiCGSTAB needed 13 iterations instead
+    of 8 before the guess was tested)."""
+    from spectralcell.stepping import PreconditionedCG
+
+    model = _model()
+    rho = shapes.disk(GRID, 7.0, 0.8)
+    mechanics = model.mechanics(model.fields(rho, shapes.disk(GRID, 3.0, 0.8)))
+    _, _, _, u = _potential()
+    numerics = Numerics(cg_tolerance=1e-3, cg_max_iterations=600)
+    for mass in (10.0, 0.04):
+        rhs = model.apply_operator(u, model.fft.forward(u), mechanics, mass)
+        _, plain, _ = PreconditionedCG().solve(model, mechanics, rhs, mass, numerics)
+        solver = PreconditionedCG()
+        solution, guessed, _ = solver.solve(model, mechanics, rhs, mass, numerics,
+                                            guess=-5.0 * u)
+        assert guessed == plain + 1
+        assert solver.last_residual_norm <= 1e-3 * np.sqrt(np.sum(rhs * rhs))
+        np.testing.assert_allclose(solution, u, atol=1e-2 * np.abs(u).max())
+
+
 def test_volume_of_a_sphere():
     """∫ρ dV with dV = 2πr dr dz: a disk of radius R on the (r, z) grid is a
     sphere, 4/3 π R³ plus the second-order term of the diffuse interface."""
@@ -139,12 +163,15 @@ def test_body_force_problem_against_its_closed_form():
     assert max(history.dt) == pytest.approx(0.1)
     error = np.abs(state.displacement - exact).max() / np.abs(exact).max()
     assert error < 1e-3
-    # parity kept to round-off: u_r odd, u_z even in r
+    # parity kept far below the error of the solution: u_r odd, u_z even in r
+    # (the inner solves converge to 10⁻⁴ and amplify the round-off's odd
+    # part a little: 3·10⁻⁹ of max|u| when each step starts from the
+    # previous velocity, 1.3·10⁻⁸ where a step drops that guess)
     scale = np.abs(exact).max()
     np.testing.assert_allclose(state.displacement[0], -state.displacement[0][:, ::-1],
-                               atol=1e-8 * scale)
+                               atol=5e-8 * scale)
     np.testing.assert_allclose(state.displacement[1], state.displacement[1][:, ::-1],
-                               atol=1e-8 * scale)
+                               atol=5e-8 * scale)
 
 
 def test_sphere_under_uniform_radial_load():
