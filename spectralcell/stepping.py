@@ -347,10 +347,11 @@ class PreconditionedCG(MechanicsScheme):
         if done:
             self.last_residual_norm = math.sqrt(_dot(r, r))
             return increment, iterations, None
-        # BiCGSTAB's residual is not monotone and it can stagnate where the
-        # outside of the cell is nearly free: keep the best iterate, and when
-        # 100 iterations brought no 1 % gain restart from it with a fresh
-        # shadow residual (up to ``restarts`` times), then stop with the best
+        # BiCGSTAB's residual is not monotone and it can stagnate (seen next
+        # to the axis where a plate presses the cell's interface): keep the
+        # best iterate, and when 100 iterations brought no 1 % gain restart
+        # from it with a fresh shadow residual (up to ``restarts`` times),
+        # then stop with the best
         best_increment, best_r = increment.copy(), r.copy()
         best = best_exact = math.sqrt(_dot(r, r))
         since_best, restarts = 0, 0
