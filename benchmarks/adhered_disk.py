@@ -30,6 +30,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import logging
 import os
 import sys
 import time
@@ -172,8 +173,15 @@ def main(argv=None):
                                            cg_max_iterations=n)
             return lambda: stepper.scheme.solve(model, mechanics, r0, mass, numerics)
 
-        per_iteration = (time_call(capped(15), repeats=3, number=1)
-                         - time_call(capped(5), repeats=3, number=1)) / 10
+        # the capped solves stop at their limit by design: not worth a warning
+        solver_log = logging.getLogger("spectralcell.stepping")
+        level = solver_log.level
+        solver_log.setLevel(logging.ERROR)
+        try:
+            per_iteration = (time_call(capped(15), repeats=3, number=1)
+                             - time_call(capped(5), repeats=3, number=1)) / 10
+        finally:
+            solver_log.setLevel(level)
         result["iterations_per_step"] = float(np.mean(history.iterations))
         result["fft_equivalents_per_iteration"] = per_iteration / fft_seconds
         result["ffts_per_iteration_counted"] = stepper.scheme.ffts_per_iteration
