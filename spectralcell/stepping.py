@@ -164,20 +164,21 @@ def _dot(a, b) -> float:
     return float(kernels.dot(a, b))
 
 
-def _start(residual, guess, apply, target):
+def _start(residual, guess, apply, target, norm0):
     """Start of an inner solve: ``(increment, r, iterations, done)`` from the
     extrapolated increment of the previous step (``guess``, one operator
     application) or from zero (also when the guess leaves a larger residual
-    than zero does); ``done`` when the guess already meets ``target``."""
+    than zero does, ``norm0`` = ‖residual‖); ``done`` when the guess already
+    meets ``target``."""
     if guess is None:
         return np.zeros_like(residual), residual.copy(), 0, False
     increment = guess.copy()
     r = residual - apply(increment)
-    norm_sq = _dot(r, r)
-    if norm_sq > _dot(residual, residual):
+    norm = math.sqrt(_dot(r, r))
+    if norm > norm0:
         # the guess is worse than none (the velocity turned): start from zero
         return np.zeros_like(residual), residual.copy(), 1, False
-    return increment, r, 1, math.sqrt(norm_sq) <= target
+    return increment, r, 1, norm <= target
 
 
 def _power_of_ten(count: int) -> bool:
@@ -290,7 +291,7 @@ class PreconditionedCG(MechanicsScheme):
             operator(x, fft.forward(x), ap)
             return ap
 
-        increment, r, iterations, done = _start(residual, guess, apply, target)
+        increment, r, iterations, done = _start(residual, guess, apply, target, norm0)
         if done:
             self.last_residual_norm = math.sqrt(_dot(r, r))
             return increment, iterations, None
@@ -343,7 +344,7 @@ class PreconditionedCG(MechanicsScheme):
             self.last_residual_norm = norm0
             return np.zeros_like(residual), 0, None
         target = max(numerics.cg_tolerance * norm0, floor)
-        increment, r, iterations, done = _start(residual, guess, operator, target)
+        increment, r, iterations, done = _start(residual, guess, operator, target, norm0)
         if done:
             self.last_residual_norm = math.sqrt(_dot(r, r))
             return increment, iterations, None
