@@ -29,7 +29,7 @@ Usage (from the repository root)::
 
     PYTHONPATH=. python experiments/hertz_pressure.py [--geometry axisymmetric]
         [--grid 256] [--width 0.5] [--suppression 0.014] [--compression 0.05]
-        [--domain 50] [--out results]
+        [--domain 50] [--radius 12.5] [--out results]
 
 prints one line of JSON and writes ``hertz-pressure_<tag>.json`` to
 ``--out``. docs/validation.md (set-up 4) has the measured tables.
@@ -64,7 +64,11 @@ def cylinder_compression(per_length, radius, reduced_modulus):
 def hertz_pressure_run(grid=256, width=0.5, suppression=0.014, compression=0.05,
                        domain=50.0, radius=12.5, t_end=60.0, geometry="axisymmetric"):
     """Relax the homogeneous cell under Hertz's pressure for the compression
-    δ_H/(2R) = ``compression``; returns a dict of the results."""
+    δ_H/(2R) = ``compression``; returns a dict of the results (with the
+    set-up's parameters, from which the plates are then removed)."""
+    if not 0.0 < compression <= 0.3:
+        raise ValueError(f"compression = {compression!r} (δ/(2R_C), dimensionless) is "
+                         "outside the allowed range 0 < compression <= 0.3")
     run = sc.setups.plate_compression(grid=grid, stiffness_ratio=1.0, interface_width=width,
                                       suppression=suppression, domain_size=domain,
                                       cell_radius=radius, geometry=geometry)
@@ -117,6 +121,7 @@ def hertz_pressure_run(grid=256, width=0.5, suppression=0.014, compression=0.05,
         "modulus_read": read,
         "steps": int(history.steps), "converged": bool(history.converged),
         "final_residual": float(history.residual[-1]), "wall_s": wall,
+        "setup_parameters": run.parameters,
     }
 
 
@@ -129,13 +134,14 @@ def main(argv=None):
     parser.add_argument("--suppression", type=float, default=0.014, help="γ, nN·s/µm⁴")
     parser.add_argument("--compression", type=float, default=0.05, help="Hertz δ/(2R_C)")
     parser.add_argument("--domain", type=float, default=50.0, help="domain side, µm")
+    parser.add_argument("--radius", type=float, default=12.5, help="cell radius R_C, µm")
     parser.add_argument("--out", type=pathlib.Path, default=pathlib.Path("results"))
     args = parser.parse_args(argv)
     result = hertz_pressure_run(args.grid, args.width, args.suppression, args.compression,
-                                args.domain, geometry=args.geometry)
+                                args.domain, args.radius, geometry=args.geometry)
     args.out.mkdir(parents=True, exist_ok=True)
-    tag = (f"{args.geometry}-N{args.grid}-w{args.width:g}-gamma{args.suppression:g}-c{args.compression:g}"
-           f"-L{args.domain:g}")
+    tag = (f"{args.geometry}-N{args.grid}-w{args.width:g}-gamma{args.suppression:g}"
+           f"-c{args.compression:g}-L{args.domain:g}-R{args.radius:g}")
     (args.out / f"hertz-pressure_{tag}.json").write_text(json.dumps(result, indent=1) + "\n")
     print(json.dumps(result))
 
