@@ -354,14 +354,14 @@ class PreconditionedCG(MechanicsScheme):
         # from it with a fresh shadow residual (up to ``restarts`` times),
         # then stop with the best
         best_increment, best_r = increment.copy(), r.copy()
-        best = best_exact = math.sqrt(_dot(r, r))
+        norm = best = best_exact = math.sqrt(_dot(r, r))
         since_best, restarts = 0, 0
         shadow = r.copy()
         rho_old = alpha = omega = 1.0
         v = np.zeros_like(r)
         p = np.zeros_like(r)
         while iterations < numerics.cg_max_iterations:
-            norm = math.sqrt(_dot(r, r))
+            # norm = ‖r‖ of the current iterate
             if norm < best_exact:
                 best_exact = norm
                 best_increment[...] = increment
@@ -372,7 +372,7 @@ class PreconditionedCG(MechanicsScheme):
                 if restarts < self.restarts:
                     restarts += 1
                     increment[...] = best_increment
-                    r = best_r.copy()
+                    r, norm = best_r.copy(), best_exact
                     shadow = r.copy()
                     rho_old = alpha = omega = 1.0
                     v, p = np.zeros_like(r), np.zeros_like(r)
@@ -401,9 +401,10 @@ class PreconditionedCG(MechanicsScheme):
             alpha = rho / _dot(shadow, v)
             s = r - alpha * v
             iterations += 1
-            if math.sqrt(_dot(s, s)) <= target:
+            s_norm = math.sqrt(_dot(s, s))
+            if s_norm <= target:
                 increment += alpha * y
-                r = s
+                r, norm = s, s_norm
                 break
             z = precondition(s)
             t = operator(z)
@@ -412,16 +413,17 @@ class PreconditionedCG(MechanicsScheme):
             increment += alpha * y + omega * z
             r = s - omega * t
             iterations += 1
-            if math.sqrt(_dot(r, r)) <= target or omega == 0.0:
+            norm = math.sqrt(_dot(r, r))
+            if norm <= target or omega == 0.0:
                 break
             rho_old = rho
         else:
             logger.warning("BiCGSTAB stopped at cg_max_iterations = %d with relative residual "
                            "%.3g", numerics.cg_max_iterations,
-                           min(best_exact, math.sqrt(_dot(r, r))) / norm0)
-        if math.sqrt(_dot(r, r)) > best_exact:
-            increment, r = best_increment, best_r
-        self.last_residual_norm = math.sqrt(_dot(r, r))
+                           min(best_exact, norm) / norm0)
+        if norm > best_exact:
+            increment, norm = best_increment, best_exact
+        self.last_residual_norm = norm
         return increment, iterations, None
 
     additive = True
