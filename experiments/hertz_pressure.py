@@ -47,18 +47,19 @@ import numpy as np
 from scipy.optimize import brentq
 
 import spectralcell as sc
-from spectralcell import diagnostics
+from spectralcell import diagnostics, fits
 from spectralcell.forces import Plates, Suction
 from spectralcell.stepping import integrate
 
 
 def cylinder_compression(per_length, radius, reduced_modulus):
     """Compression of a cylinder between two rigid plates under the force
-    per length P: (2P/(πE*))(2 ln(4R/b) − 1), b² = 4PR/(πE*) (two
-    Hertz line contacts in plane strain, Johnson 1985), µm."""
-    half_width = math.sqrt(4 * per_length * radius / (math.pi * reduced_modulus))
-    return (2 * per_length / (math.pi * reduced_modulus)
-            * (2 * math.log(4 * radius / half_width) - 1))
+    per length P: (2P/(πE*))(2 ln(4R/b) − 1) with b² = 4PR/(πE*), µm. It is
+    :func:`spectralcell.fits.cylinder_compression` with its constants in
+    closed form, a = 4/(πE*) and B = sqrt(4πE*R/e)."""
+    return float(fits.cylinder_compression(
+        per_length, 4 / (math.pi * reduced_modulus),
+        math.sqrt(4 * math.pi * reduced_modulus * radius / math.e)))
 
 
 def hertz_pressure_run(grid=256, width=0.5, suppression=0.014, compression=0.05,
@@ -80,7 +81,7 @@ def hertz_pressure_run(grid=256, width=0.5, suppression=0.014, compression=0.05,
     hertz_delta = 2 * radius * compression
     if geometry == "axisymmetric":
         contact_radius = math.sqrt(radius * hertz_delta / 2)
-        force = 4 * reduced * contact_radius ** 3 / (3 * radius)
+        force = float(fits.hertz_force(hertz_delta, radius, reduced))  # 4E*a³/(3R)
         peak = 3 * force / (2 * math.pi * contact_radius ** 2)
     else:
         force = brentq(lambda p: cylinder_compression(p, radius, reduced) - hertz_delta,
@@ -105,7 +106,7 @@ def hertz_pressure_run(grid=256, width=0.5, suppression=0.014, compression=0.05,
         state.rho))[1], 0.0) * weight))
     delta = initial_height - height
     if geometry == "axisymmetric":
-        read = 3 * applied * (1 - nu * nu) / (math.sqrt(2 * radius) * delta ** 1.5)
+        read = (1 - nu * nu) * applied / float(fits.hertz_force(delta, radius, 1.0))
     else:
         # from b = 2R (where the closed form has long lost its meaning) up
         read = (1 - nu * nu) * brentq(
