@@ -1,0 +1,57 @@
+"""Every set-up (and one interrupted-and-resumed run) computes what it
+computed before the house refactoring: each variable of the recorded golden
+datasets (``tests/goldens/cases.py`` wrote them) against a run now.
+
+Values must be bit-identical; where a change of operation order is
+deliberate the case's tolerance says so (none so far). A failure names
+the case, the variable and the largest difference.
+"""
+
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+import xarray as xr
+
+sys.path.insert(0, str(Path(__file__).resolve().parent / "goldens"))
+import cases  # noqa: E402
+
+#: relative tolerance per case (0: bit-identical)
+TOLERANCE = {}
+
+
+def _compare(golden: xr.Dataset, now: xr.Dataset, tolerance: float):
+    compared = [name for name in list(golden.data_vars) + list(golden.coords)
+                if name not in cases.UNCOMPARED]
+    assert sorted(set(golden.variables) - set(cases.UNCOMPARED)) == \
+        sorted(set(now.variables) - set(cases.UNCOMPARED)), "the variables differ"
+    for name in compared:
+        old, new = golden[name].values, now[name].values
+        assert old.shape == new.shape, f"{name}: shape {new.shape} against {old.shape}"
+        assert golden[name].dims == now[name].dims, f"{name}: dims"
+        if old.dtype.kind not in "fiuc":
+            assert np.array_equal(old, new), name
+            continue
+        if tolerance == 0.0:
+            same = np.array_equal(old, new, equal_nan=True)
+        else:
+            same = np.allclose(new, old, rtol=tolerance, atol=0.0, equal_nan=True)
+        if not same:
+            scale = np.nanmax(np.abs(old)) if old.size else 0.0
+            worst = np.nanmax(np.abs(np.asarray(new, float) - np.asarray(old, float)))
+            pytest.fail(f"{name}: differs by up to {worst:.3g} (largest |value| {scale:.3g})")
+    for key in ("setup", "geometry", "parameters"):
+        assert golden.attrs[key] == now.attrs[key], key
+
+
+@pytest.mark.parametrize("name", list(cases.CASES))
+def test_setup_matches_its_golden(name):
+    with xr.open_dataset(cases.FOLDER / f"{name}.nc") as golden:
+        _compare(golden.load(), cases.run_case(name), TOLERANCE.get(name, 0.0))
+
+
+def test_interrupted_and_resumed_run_matches_its_golden(tmp_path):
+    with xr.open_dataset(cases.FOLDER / "resumed.nc") as golden:
+        _compare(golden.load(), cases.run_resumed(tmp_path).load(),
+                 TOLERANCE.get("resumed", 0.0))
