@@ -23,6 +23,13 @@ class Geometry:
     dims = ("y", "x")
     #: True for the mirrored (r, z) grid of axial symmetry
     axisymmetric = False
+    #: the implicit mechanics operator is symmetric in the plain inner
+    #: product of the grid (conjugate gradients apply); False: a
+    #: non-symmetric Krylov method (BiCGSTAB) solves it
+    symmetric_operator = True
+    #: the constant-reference Fourier solve alone ("semi-implicit") is
+    #: stable here (not in axial symmetry: its 1/r terms would be explicit)
+    explicit_mechanics = True
 
     def output_columns(self, grid) -> slice:
         """The grid columns that outputs hold (all of them; axial symmetry:
@@ -88,6 +95,8 @@ class Axisymmetric(Geometry):
     displacement_names = ("u_r", "u_z")
     dims = ("z", "r")
     axisymmetric = True
+    symmetric_operator = False
+    explicit_mechanics = False
 
     def volume_weight(self, grid):
         """π|r| Δr Δz per point (the two mirrored halves together give
