@@ -10,25 +10,31 @@ variables' ``long_name`` and ``units`` attributes.
   (:func:`snapshot`);
 * :func:`time_series`, :func:`profile`: a variable against time or against
   its own coordinate (radial and centre-line profiles);
-* :func:`relaxation_curve`: the adhesion-failure relaxation with its
-  Kelvin–Voigt fit; :func:`force_compression`: the plate-compression curve
-  with its Hertz or cylinder-law fit;
 * :func:`sweep_summary`: a scalar of a parameter sweep against one swept
   parameter, one line per value of the others;
-* :func:`figure` / :func:`save_figure`: the standard figure of a result
-  (``FIGURES``, by set-up) or of a sweep; :func:`variable_figure`: the
-  figure of one variable (``spectralcell plot --var``).
+* :func:`figure` / :func:`save_figure`: the standard figure of a result or
+  of a sweep; :func:`variable_figure`: the figure of one variable
+  (``spectralcell plot --var``).
+
+A set-up's own figure lives with the set-up: the function ``figure(dataset)``
+of its module in :mod:`spectralcell.setups` (found by :func:`setup_figure`
+from the dataset's ``setup`` attribute), drawn with the generic pieces of
+this module (:func:`field_map`, :func:`time_series`, :func:`label`,
+:func:`setup_parameters`, :func:`stress_scale`, :func:`zoom`,
+:func:`draw_spots`, :func:`clipped_limits`). A set-up module may also define
+``variable_axes(dataset, name, ax)``, its own drawing of one variable for
+:func:`variable_figure` (the adhesion-failure relaxation with its fit, the
+plate-compression curve with its contact law).
 """
 
 from __future__ import annotations
 
+import importlib
 import itertools
 import json
 import textwrap
 
 import numpy as np
-
-from . import shapes
 
 #: the scalars a sweep's standard figure shows, the first present
 HEADLINE_SCALARS = ("effective_modulus", "relaxation_time", "edge_displacement_error",
@@ -39,7 +45,9 @@ HEADLINE_SCALARS = ("effective_modulus", "relaxation_time", "edge_displacement_e
 REFERENCE_CURVES = {"u_r_profile": "u_r_analytic", "stress_trace_profile": "stress_trace_analytic"}
 
 
-def _pyplot():
+def pyplot():
+    """``matplotlib.pyplot``, on the non-interactive Agg backend unless the
+    user chose a backend or works interactively (imported on first use)."""
     import matplotlib
 
     if matplotlib.get_backend().lower() not in ("agg", "pdf", "svg", "ps") and \
@@ -51,6 +59,9 @@ def _pyplot():
     import matplotlib.pyplot as plt
 
     return plt
+
+
+_pyplot = pyplot   # the name the experiments' scripts and the tests use
 
 
 # -- labels and dataset structure -----------------------------------------------------
@@ -65,7 +76,10 @@ def label(variable, width=48) -> str:
     return textwrap.fill(text, width) if width else text
 
 
-def _parameters(ds) -> dict:
+def setup_parameters(ds) -> dict:
+    """The parameters a result records (``{"setup": ..., "cell": ...,
+    "forces": ...}``, :func:`spectralcell.io.parameters_of`); ``{}`` for a
+    dataset that records none (made by hand)."""
     from .io import parameters_of
 
     try:
@@ -74,9 +88,9 @@ def _parameters(ds) -> dict:
         return {}
 
 
-def _stress_scale(ds):
+def stress_scale(ds):
     """σ0 d of the set-up (None when σ0 = 0 or not recorded)."""
-    p = _parameters(ds)
+    p = setup_parameters(ds)
     sigma = p.get("setup", {}).get("active_stress")
     thickness = p.get("cell", {}).get("thickness", 1.0)
     return sigma * thickness if sigma else None
@@ -301,101 +315,6 @@ def profile(ds, var, ax=None, reference=None, **style):
     return ax
 
 
-def relaxation_curve(ds, ax=None):
-    """The adhesion-failure relaxation: ⟨|u|⟩ − ⟨|u|⟩(removal) against the time
-    since the removal of the spot, with its Kelvin–Voigt fit
-    u_max[1 − exp(−t/τ_R)] (``plateau``, ``relaxation_time``) and the fit
-    window."""
-    from .fits import kelvin_voigt
-
-    plt = _pyplot()
-    if ax is None:
-        _, ax = plt.subplots(figsize=(6, 4), constrained_layout=True)
-    change = ds["mean_displacement_change"]
-    removal = float(ds["removal_time"]) if "removal_time" in ds else 0.0
-    time = ds["time"].values
-    after = (ds["stage"].values == 1) if "stage" in ds else time > removal
-    since = np.concatenate([[0.0], time[after] - removal])
-    values = np.concatenate([[0.0], change.values[after]])
-    ax.plot(since, values, "-", lw=1.8, label="simulation")
-    if "relaxation_time" in ds and "plateau" in ds:
-        tau, plateau = float(ds["relaxation_time"]), float(ds["plateau"])
-        fine = np.linspace(0.0, since.max(), 200)
-        fit_label = f"Kelvin–Voigt fit: τ_R = {tau:.3g} s, u_max = {plateau:.3g} µm"
-        if "fit_r_squared" in ds:
-            fit_label += f", R² = {float(ds['fit_r_squared']):.4f}"
-        ax.plot(fine, kelvin_voigt(fine, plateau, tau), "k--", lw=1, label=fit_label)
-        if "fit_window" in ds:
-            ax.axvline(float(ds["fit_window"]), color="0.6", lw=0.8, ls=":",
-                       label="end of the fit window")
-    ax.set_xlabel(f"time since the removal of the spot (t = {removal:.3g} s) [s]")
-    ax.set_ylabel(label(change, width=40))
-    ax.legend(fontsize=8, loc="lower right")
-    return ax
-
-
-def _contact_fit_curve(ds):
-    """(compression, force) of the fitted contact law on a fine grid, or None."""
-    from . import fits
-
-    if "effective_modulus" not in ds or ds.sizes.get("compression", 0) < 2:
-        return None
-    p = _parameters(ds).get("setup", {})
-    nu = p.get("poisson_ratio", 0.48)
-    radius = p.get("cell_radius", 12.5)
-    tension = p.get("surface_tension", 0.0) > 0
-    diameter = float(ds["initial_height"]) if tension and "initial_height" in ds \
-        else 2.0 * radius
-    modulus = float(ds["effective_modulus"])
-    top = float(ds["compression"].max())
-    if ds.attrs.get("geometry") == "axisymmetric":
-        contact_radius = float(ds["contact_radius"]) if "contact_radius" in ds else radius
-        compression = np.linspace(0.0, top * 1.05, 200)
-        force = fits.hertz_force(compression * diameter, contact_radius, modulus / (1 - nu ** 2))
-        return compression, force
-    if "contact_law_scale" not in ds or "plate_force_per_length" not in ds:
-        return None
-    prefactor = 4.0 * (1.0 - nu ** 2) / (np.pi * modulus)
-    per_length = np.linspace(1e-6, 1.1 * float(ds["plate_force_per_length"].max()), 400)
-    delta = fits.cylinder_compression(per_length, prefactor, float(ds["contact_law_scale"]))
-    rising = np.concatenate([[True], np.diff(delta) > 0]) & np.isfinite(delta)
-    length = float(ds["cylinder_length"]) if "cylinder_length" in ds else 4.0 / 3.0 * radius
-    keep = rising & (delta / diameter <= top * 1.05)
-    return delta[keep] / diameter, per_length[keep] * length
-
-
-def force_compression(ds, ax=None):
-    """The plate-compression curve ``plate_force(compression)`` (and the
-    retraction, if any) with the fitted contact law: Hertz
-    F = (sqrt(2R) E'/3) δ^{3/2} for the sphere (axial symmetry), the
-    cylinder law δ = a (F/L) ln(B/sqrt(F/L)) in plane strain."""
-    plt = _pyplot()
-    if ax is None:
-        _, ax = plt.subplots(figsize=(6, 4.2), constrained_layout=True)
-    force = ds["plate_force"]
-    ax.plot(ds["compression"].values, force.values, "o", color="tab:blue",
-            label="simulation (equilibrium of each step)")
-    if "retraction_plate_force" in ds:
-        ax.plot(ds["retraction_compression"].values, ds["retraction_plate_force"].values,
-                "s", mfc="none", color="tab:orange", label="retraction")
-    curve = _contact_fit_curve(ds)
-    if curve is not None:
-        law = "Hertz" if ds.attrs.get("geometry") == "axisymmetric" else "cylinder law"
-        modulus = f"E_eff = {float(ds['effective_modulus']):.3g}"
-        if "effective_modulus_error" in ds:
-            modulus += f" ± {float(ds['effective_modulus_error']):.2g}"
-        ax.plot(*curve, "k--", lw=1, label=f"{law} fit: {modulus} kPa")
-    fit_from = _parameters(ds).get("setup", {}).get("fit_from")
-    if fit_from:
-        ax.axvline(fit_from, color="0.6", lw=0.8, ls=":", label="fit from")
-    ax.set_xlim(left=0)
-    ax.set_ylim(bottom=0)
-    ax.set_xlabel(label(ds["compression"], width=40))
-    ax.set_ylabel(label(force, width=40))
-    ax.legend(fontsize=8, loc="upper left")
-    return ax
-
-
 def _coordinate_label(ds, name) -> str:
     """Label of a swept coordinate: its attributes, or the unit (and short
     description) that the set-up declares for the parameter of that name."""
@@ -529,245 +448,26 @@ def _by_dims(ds, test) -> list[str]:
 # -- standard figures ---------------------------------------------------------------
 
 
-def _zoom(ax, half):
+def zoom(ax, half):
+    """Show the square [−half, half]² (µm) of a map."""
     ax.set_xlim(-half, half)
     ax.set_ylim(-half, half)
 
 
-def adhered_disk_figure(ds):
-    """Three panels: u_r/r_C against r/R_C (simulation and analytic), the
-    phase-field profiles, and the tr Σ/σ0 map with the ρ = ½ and ψ = ½ contours."""
-    plt = _pyplot()
-    p = _parameters(ds)["setup"]
-    r_c = float(ds["equilibrium_cell_radius"])
-    radius_ratio = ds["radius"].values / p["cell_radius"]
-    fig, axes = plt.subplots(1, 3, figsize=(15, 4.3), constrained_layout=True)
-    ax = axes[0]
-    ax.plot(radius_ratio, ds["u_r_profile"].values / r_c, label="simulation")
-    ax.plot(radius_ratio, ds["u_r_analytic"].values / r_c, "k--", label="analytic (on r_C)")
-    ax.axvline(r_c / p["cell_radius"], color="0.6", lw=0.8)
-    ax.set_xlim(0, 1.2)
-    ax.set_xlabel("r / R_C")
-    ax.set_ylabel("u_r / r_C")
-    error = float(ds["edge_displacement_error"])
-    ax.set_title(f"edge error {100 * error:+.2f} %")
-    ax.legend()
-    ax = axes[1]
-    ax.plot(radius_ratio, ds["rho_profile"].values, label="ρ")
-    ax.plot(radius_ratio, ds["psi_profile"].values, label="ψ")
-    ax.set_xlim(0, 1.2)
-    ax.set_xlabel("r / R_C")
-    ax.set_ylabel("phase field")
-    ax.legend()
-    sigma_d = _stress_scale(ds)
-    field_map(ds, "stress_trace", ax=axes[2], scale=sigma_d,
-              scale_label="tr Σ / (σ0 d)" if sigma_d else None)
-    _zoom(axes[2], 1.3 * p["cell_radius"])
-    fig.suptitle(ds.attrs.get("title", ""))
-    return fig
-
-
-def _spots(ax, centers, radius, removed=()):
+def draw_spots(ax, centers, radius, removed=()):
+    """Draw adhesion spots as green circles of ``radius`` (µm) at ``centers``
+    ([(x, y)], µm); those whose index is in ``removed`` dotted."""
     plt = _pyplot()
     for index, (x, y) in enumerate(centers):
         ax.add_patch(plt.Circle((x, y), radius, fill=False, color="tab:green", lw=1.2,
                                 ls=":" if index in removed else "-"))
 
 
-def _clipped_limits(values, percentile=99.5):
+def clipped_limits(values, percentile=99.5):
     """A symmetric colour range that the few largest values (at the spots) may
     exceed."""
     limit = float(np.nanpercentile(np.abs(values), percentile)) or 1.0
     return -limit, limit
-
-
-def adhesion_pattern_figure(ds):
-    """tr Σ/(σ0 d) on the rectangular pattern with the spots, and tr Σ/(σ0 d)
-    along y = 0 below it on the same x axis, with the invagination depths."""
-    plt = _pyplot()
-    p = _parameters(ds)["setup"]
-    scale = _stress_scale(ds)
-    fig, axes = plt.subplots(2, 1, figsize=(8, 7.2), constrained_layout=True,
-                             height_ratios=(1.25, 1))
-    limits = _clipped_limits(ds["stress_trace"].values / (scale or 1.0))
-    field_map(ds, "stress_trace", ax=axes[0], scale=scale, limits=limits,
-              scale_label="tr Σ / (σ0 d)" if scale else None)
-    _spots(axes[0], shapes.rectangle_vertices(p["cell_width"], p["cell_height"]),
-           p["spot_radius"])   # on the corners, as the set-up puts them
-    axes[0].axhline(0.0, color="0.3", lw=0.6, ls=":")
-    axes[0].set_title("tr Σ with the ρ = ½ (solid) and ψ = ½ (dashed) contours; spots "
-                      "green, colours clipped at the spots", fontsize=9)
-    ax = axes[1]
-    centerline = ds["stress_trace_centerline"]
-    ax.plot(ds["x"].values, centerline.values / (scale or 1.0), color="tab:red")
-    shift, radius = p.get("nucleus_shift", 0.0), p.get("nucleus_radius", 0.0)
-    ax.axvspan(shift - radius, shift + radius, color="0.9", zorder=0, label="initial nucleus")
-    ax.axhline(0.0, color="0.6", lw=0.6)
-    ax.set_xlim(axes[0].get_xlim())
-    ax.set_xlabel(label(ds["x"]))
-    ax.set_ylabel("tr Σ / (σ0 d) along y = 0" if scale else label(centerline, width=40))
-    depths = {edge: float(ds[f"invagination_depth_{edge}"])
-              for edge in ("top", "bottom", "left", "right")
-              if f"invagination_depth_{edge}" in ds}
-    if depths:
-        ax.set_title("invagination depths: " + ", ".join(f"{edge} {value:.3g} µm"
-                                                         for edge, value in depths.items()),
-                     fontsize=9)
-    ax.legend(fontsize=8)
-    fig.suptitle(ds.attrs.get("title", ""))
-    return fig
-
-
-def adhesion_failure_figure(ds):
-    """The relaxed cell (tr Σ/(σ0 d), the spots, the removed one dotted, the
-    ρ = ½ contour at the removal blue dotted) and the relaxation with its
-    Kelvin–Voigt fit."""
-    plt = _pyplot()
-    p = _parameters(ds)["setup"]
-    scale = _stress_scale(ds)
-    fig, axes = plt.subplots(1, 2, figsize=(12, 4.6), constrained_layout=True,
-                             width_ratios=(1, 1.1))
-    ax = axes[0]
-    limits = _clipped_limits(ds["stress_trace"].values / (scale or 1.0))
-    field_map(ds, "stress_trace", ax=ax, scale=scale, limits=limits,
-              scale_label="tr Σ / (σ0 d)" if scale else None)
-    from .setups.adhesion_failure import spot_centers
-
-    edge = p["hexagon_edge"]
-    _spots(ax, spot_centers(edge), p["spot_radius"], removed=(0,))   # the first is removed
-    title = f"relaxed, t = {float(ds['time'][-1]):.3g} s"
-    if "removal_time" in ds and ds.sizes.get("snapshot", 0):
-        removal = float(ds["removal_time"])
-        times = ds["snapshot_time"].values
-        index = int(np.argmin(np.abs(times - removal)))
-        before = ds["rho_snapshot"].isel(snapshot=index).values
-        ax.contour(ds["x"].values, ds["y"].values, before, levels=[0.5], colors="tab:blue",
-                   linewidths=1.0, linestyles=":")
-        title += f"; blue dotted: ρ = ½ at the removal (t = {times[index]:.3g} s)"
-    _zoom(ax, edge + 3 * p["spot_radius"])
-    ax.set_title(title, fontsize=9)
-    if "mean_displacement_change" in ds:
-        relaxation_curve(ds, ax=axes[1])
-        axes[1].set_title("relaxation after the removal of the right-most spot (dotted)",
-                          fontsize=9)
-    else:
-        time_series(ds, "mean_displacement", ax=axes[1])
-        axes[1].set_title("no relaxation stage recorded", fontsize=9)
-    fig.suptitle(ds.attrs.get("title", ""))
-    return fig
-
-
-def plate_compression_figure(ds):
-    """The force–compression curve with its contact-law fit, and tr Σ at the
-    end with the plates' faces."""
-    plt = _pyplot()
-    p = _parameters(ds)["setup"]
-    fig, axes = plt.subplots(1, 2, figsize=(12, 4.8), constrained_layout=True)
-    if "plate_force" in ds:
-        force_compression(ds, ax=axes[0])
-    else:
-        time_series(ds, "upper_plate_force", ax=axes[0])
-    _plates_map(ds, axes[1], p)
-    fig.suptitle(ds.attrs.get("title", ""))
-    return fig
-
-
-def viscoelastic_compression_figure(ds):
-    """Plates at a velocity: the plate force against the compression while
-    they move, with the force at the compression limit marked, and tr Σ at
-    the end with the plates' faces (at v = 0: the plate-compression figure)."""
-    p = _parameters(ds)["setup"]
-    if p.get("mode") == "relaxation":
-        return _relaxation_figure(ds, p)
-    if not p.get("plate_velocity") or ds["compression"].dims != ("time",):
-        return plate_compression_figure(ds)
-    plt = _pyplot()
-    fig, axes = plt.subplots(1, 2, figsize=(12, 4.8), constrained_layout=True)
-    ax = axes[0]
-    ax.plot(ds["compression"].values, ds["plate_force"].values,
-            label=f"v = {p['plate_velocity']:g} µm/s")
-    limit = p.get("compression_limit", 0.05)
-    ax.axvline(limit, color="0.6", lw=0.8)
-    ax.plot([float(ds["compression_at_limit"])], [float(ds["force_at_compression_limit"])],
-            "o", color="k", label=f"last δ/(2R_C) ≤ {limit:g}")
-    ax.set_xlabel(label(ds["compression"]))
-    ax.set_ylabel(label(ds["plate_force"]))
-    ax.legend()
-    _plates_map(ds, axes[1], p)
-    fig.suptitle(ds.attrs.get("title", ""))
-    return fig
-
-
-def energy_relaxation(ds, ax=None):
-    """The strain energy E_ε, the outside springs' energy E_γ, the
-    dissipated energy D and the interfaces' work W after the removal of the
-    plates, normalised by the energy stored at the removal, with the fits E_0 exp(−2t/τ_R) and
-    E_0 [1 − exp(−2t/τ_R)] (viscoelastic-compression, relaxation mode)."""
-    from .fits import exponential_decay, kelvin_voigt
-
-    plt = _pyplot()
-    if ax is None:
-        _, ax = plt.subplots(figsize=(6, 4.5), constrained_layout=True)
-    released = np.isfinite(ds["dissipated_energy"].values)
-    since = ds["time"].values[released] - float(ds["release_start"])
-    strain = ds["strain_energy"].values[released]
-    springs = ds["suppression_energy"].values[released]
-    dissipated = ds["dissipated_energy"].values[released]
-    stored = strain[0] + springs[0]
-    ax.plot(since, strain / stored, label="strain energy E_ε")
-    ax.plot(since, springs / stored, label="outside springs E_γ")
-    work = ds["interface_work"].values[released]
-    ax.plot(since, dissipated / stored, label="dissipated D")
-    ax.plot(since, work / stored, label="interfaces' work W")
-    ax.plot(since, (strain + springs + dissipated - work) / stored, color="k", lw=0.8,
-            label="E_ε + E_γ + D − W")
-    if "relaxation_time_strain" in ds:
-        tau_e, tau_d = float(ds["relaxation_time_strain"]), float(ds["relaxation_time_dissipated"])
-        ax.plot(since, exponential_decay(since, float(ds["fitted_initial_energy"]), tau_e, 2.0)
-                / stored, "--", color="tab:blue",
-                label=f"E_0 exp(−2t/τ_R), τ_R = {tau_e:.3g} s")
-        ax.plot(since, kelvin_voigt(since, float(ds["fitted_dissipated_plateau"]), tau_d / 2)
-                / stored, "--", color="tab:green",
-                label=f"E_0 [1 − exp(−2t/τ_R)], τ_R = {tau_d:.3g} s")
-    ax.set_xlabel("time since the removal of the plates [s]")
-    ax.set_ylabel("energy / (E_ε + E_γ) at the removal")
-    title = f"energy balance error {float(ds['energy_balance_error']):.2%}"
-    if "effective_viscosity" in ds:
-        title += (f"; E_eff = {float(ds['effective_modulus']):.3g} kPa, η_eff = "
-                  f"{float(ds['effective_viscosity']):.3g} kPa·s")
-    ax.set_title(title, fontsize=9)
-    ax.legend(fontsize=8)
-    return ax
-
-
-def _relaxation_figure(ds, p):
-    """The quasi-static curve before the removal and the energies after it."""
-    plt = _pyplot()
-    fig, axes = plt.subplots(1, 2, figsize=(12, 4.8), constrained_layout=True)
-    force_compression(ds, ax=axes[0])
-    energy_relaxation(ds, ax=axes[1])
-    fig.suptitle(ds.attrs.get("title", ""))
-    return fig
-
-
-def _plates_map(ds, axes, p):
-    """tr Σ at the end of a plate run, with the plates' faces."""
-    ax = field_map(ds, "stress_trace", ax=axes)
-    if "plate_position" in ds and ds.sizes.get("time", 0):
-        face = float(ds["plate_position"].values[-1])
-        for sign in (-1, 1):
-            ax.axhline(sign * face, color="tab:gray", lw=2.0)
-    half = 1.4 * p.get("cell_radius", 12.5) * (2 ** (1 / 3) if p.get("shape") == "pancake"
-                                                else 1.0)
-    ax.set_xlim(-half, half)
-    ax.set_ylim(-min(half, float(ds[ds["stress_trace"].dims[0]].max())),
-                min(half, float(ds[ds["stress_trace"].dims[0]].max())))
-    if ds.sizes.get("compression", 0):
-        ax.set_title(f"end of the run (δ/(2R_C) = {float(ds['compression'][-1]):.3g} at the "
-                     "last compression step); grey: plate faces", fontsize=9)
-    elif "compression" in ds.coords:
-        ax.set_title(f"end of the run (δ/(2R_C) = {float(ds['compression'][-1]):.3g}); grey: "
-                     "plate faces", fontsize=9)
 
 
 def sweep_figure(ds):
@@ -806,117 +506,32 @@ def overview_figure(ds):
     return fig
 
 
-def _stage_end_snapshots(ds):
-    """``[(stage name, snapshot index)]`` of the snapshots at the end of each
-    protocol stage (a snapshot whose time is the stage's last record)."""
-    if "snapshot_time" not in ds.variables or "stage" not in ds or not ds.sizes.get("time", 0):
-        return []
-    names = [n.strip() for n in str(ds["stage"].attrs.get("stage_names", "")).split(";")
-             if n.strip()]
-    times, stage = ds["time"].values, ds["stage"].values
-    shots = np.asarray(ds["snapshot_time"].values, dtype=float)
-    out = []
-    for index in range(int(np.nanmax(stage)) + 1):
-        records = np.nonzero(stage == index)[0]
-        if not records.size or not shots.size:
-            continue
-        end = times[records[-1]]
-        nearest = int(np.argmin(np.abs(shots - end)))
-        if abs(shots[nearest] - end) <= 1e-9 * max(1.0, abs(end)):
-            out.append((names[index] if index < len(names) else f"stage {index}", nearest))
-    return out
+def setup_module(ds_or_name):
+    """The module of :mod:`spectralcell.setups` that made a result (named by
+    its ``setup`` attribute, or given by its registry name, e.g.
+    ``"adhered-disk"``); None for a dataset without one or an unknown name."""
+    name = ds_or_name if isinstance(ds_or_name, str) else ds_or_name.attrs.get("setup")
+    from . import setups
+
+    if name not in setups.names():
+        return None
+    return importlib.import_module(f"{setups.__name__}.{name.replace('-', '_')}")
 
 
-def pipette_map(ds, ax=None, colorbar=True):
-    """ρ of a micropipette result on the physical half-plane r ≥ 0 at the
-    end, the pipette's walls (grey), and the ρ = ½ contours at the end of
-    each stage (before the suction, during it, at equilibrium); the ψ = ½
-    contour at the end dashed."""
-    plt = _pyplot()
-    from matplotlib.patches import Circle, Rectangle
-
-    if ax is None:
-        _, ax = plt.subplots(figsize=(6, 5.2), constrained_layout=True)
-    p = _parameters(ds)["setup"]
-    r, z = ds["r"].values, ds["z"].values
-    mesh = ax.pcolormesh(r, z, ds["rho"].values, shading="auto", cmap="Greys", vmin=0, vmax=1,
-                         alpha=0.35)
-    if colorbar:
-        ax.figure.colorbar(mesh, ax=ax, label=label(ds["rho"], width=40))
-    radius, mouth = float(ds["pipette_radius"]), float(ds["mouth_height"])
-    top = float(ds["pipette_top_height"])
-    ax.add_patch(Rectangle((radius, mouth), p.get("wall_thickness", 2.5), top - mouth,
-                           color="0.45", zorder=3, label="pipette wall"))
-    bead = _parameters(ds).get("forces", {}).get("bead_adhesion", {})
-    if "bead_center" in bead and "bead_radius" in bead:
-        ax.add_patch(Circle((0.0, bead["bead_center"]), bead["bead_radius"], color="0.7",
-                            zorder=2, label="bead"))
-    colours = iter(("tab:blue", "tab:orange", "tab:green", "tab:red", "tab:purple"))
-    for name, index in _stage_end_snapshots(ds):
-        rho = ds["rho_snapshot"].isel(snapshot=index).values
-        colour = next(colours, "k")
-        ax.contour(r, z, rho, levels=[0.5], colors=[colour], linewidths=1.3)
-        ax.plot([], [], color=colour, label=f"ρ = ½, end of {name} (t = "
-                                            f"{float(ds['snapshot_time'][index]):.3g} s)")
-    if "psi" in ds and np.nanmax(ds["psi"].values) > 0.5:
-        ax.contour(r, z, ds["psi"].values, levels=[0.5], colors="k", linewidths=0.8,
-                   linestyles="--")
-    cell = p.get("cell_radius", 15.0)
-    center = float(ds["cell_center"]) if "cell_center" in ds else 0.0
-    ax.set_xlim(0, 1.3 * cell)
-    bottom = center - 1.3 * cell
-    if "bead_center" in bead and "bead_radius" in bead:
-        bottom = min(bottom, bead["bead_center"] - bead["bead_radius"] - 0.5)
-    ax.set_ylim(max(float(z.min()), bottom), top)
-    ax.set_aspect("equal")
-    ax.set_xlabel(label(ds["r"]))
-    ax.set_ylabel(label(ds["z"]))
-    ax.legend(fontsize=6, loc="upper center", bbox_to_anchor=(0.5, -0.1))
-    ax.set_title(f"R_p = {radius:.3g} µm, mouth at z_m = {mouth:.3g} µm; dashed: ψ = ½ at "
-                 "the end", fontsize=9)
-    return ax
-
-
-def micropipette_figure(ds):
-    """Micropipette aspiration: ρ on the physical half-plane r ≥ 0 at the
-    end, the pipette's walls (grey), the ρ = ½ contours at the end of each
-    stage (before the suction, during it, at equilibrium), and the
-    aspiration length L_p against time."""
-    plt = _pyplot()
-    p = _parameters(ds)["setup"]
-    fig, axes = plt.subplots(1, 2, figsize=(12, 5.2), constrained_layout=True)
-    pipette_map(ds, ax=axes[0])
-    time_series(ds, "aspiration_length", ax=axes[1])
-    stage = ds["stage"].values
-    for index in range(1, int(np.nanmax(stage)) + 1 if stage.size else 0):
-        starts = np.nonzero(stage == index)[0]
-        if starts.size:
-            axes[1].axvline(float(ds["time"][starts[0]]), color="0.6", lw=0.8, ls=":")
-    increase = float(ds["aspiration_length_increase"])
-    modulus = float(ds["effective_modulus"])
-    axes[1].set_title(f"ΔL_p = {increase:.4g} µm, Theret E_eff = {modulus:.4g} kPa (ζ = "
-                      f"{p.get('wall_factor', 2.1):g}); calibrated ζ = "
-                      f"{float(ds['calibrated_wall_factor']):.4g}", fontsize=9)
-    fig.suptitle(ds.attrs.get("title", ""))
-    return fig
-
-
-#: the standard figure of each set-up's result, by registry name
-FIGURES = {"adhered-disk": adhered_disk_figure,
-           "adhesion-pattern": adhesion_pattern_figure,
-           "adhesion-failure": adhesion_failure_figure,
-           "plate-compression": plate_compression_figure,
-           "viscoelastic-compression": viscoelastic_compression_figure,
-           "micropipette": micropipette_figure}
+def setup_figure(ds_or_name):
+    """The standard figure of a set-up's results: the function
+    ``figure(dataset)`` of its module (:func:`setup_module`); None when there
+    is none."""
+    return getattr(setup_module(ds_or_name), "figure", None)
 
 
 def figure(ds):
     """The standard figure of a result: a sweep's summary (:func:`sweep_figure`),
-    the set-up's figure (``FIGURES``, by the ``setup`` attribute) for a
-    completed run, or else :func:`overview_figure`. Returns the Figure."""
+    the set-up's figure (:func:`setup_figure`, by the ``setup`` attribute) for
+    a completed run, or else :func:`overview_figure`. Returns the Figure."""
     if is_sweep(ds):
         return sweep_figure(ds)
-    maker = FIGURES.get(ds.attrs.get("setup"))
+    maker = setup_figure(ds)
     if maker is not None and "stress_trace" in ds and ds.attrs.get("status") != "running":
         return maker(ds)
     return overview_figure(ds)
@@ -925,8 +540,10 @@ def figure(ds):
 def variable_figure(ds, var, time=None):
     """The figure of one variable (``spectralcell plot --var``): a field →
     its map (the final state, or the snapshot nearest ``time``, s); a time
-    series → against time (``mean_displacement_change`` with its fit); a
-    profile or curve → against its coordinate (``plate_force`` with its fit);
+    series → against time, a profile or curve → against its coordinate, or
+    as the set-up draws it (its module's ``variable_axes``:
+    ``mean_displacement_change`` with its fit, ``plate_force`` with its
+    contact law);
     in a sweep dataset, :func:`sweep_summary`. Returns the Figure.
 
     Raises ValueError naming the valid variables for one it cannot draw.
@@ -957,14 +574,12 @@ def variable_figure(ds, var, time=None):
         return fig
     fig, ax = plt.subplots(figsize=(6.4, 4.4), constrained_layout=True)
     data = ds[var]
-    if var == "mean_displacement_change" and "relaxation_time" in ds:
-        relaxation_curve(ds, ax=ax)
-    elif var == "plate_force" and "compression" in data.dims:
-        force_compression(ds, ax=ax)
-    elif data.dims == ("time",):
-        time_series(ds, var, ax=ax)
-    else:
-        profile(ds, var, ax=ax)
+    own = getattr(setup_module(ds), "variable_axes", None)
+    if own is None or own(ds, var, ax) is None:   # not drawn the set-up's way
+        if data.dims == ("time",):
+            time_series(ds, var, ax=ax)
+        else:
+            profile(ds, var, ax=ax)
     fig.suptitle(ds.attrs.get("title", ""), fontsize=10)
     return fig
 

@@ -18,6 +18,8 @@ import xarray as xr  # noqa: E402
 import spectralcell as sc  # noqa: E402
 from spectralcell import cli, fits, plot  # noqa: E402
 from spectralcell.streaming import Schedule  # noqa: E402
+from spectralcell.setups.adhesion_failure import relaxation_curve  # noqa: E402
+from spectralcell.setups.plate_compression import force_compression  # noqa: E402
 
 SMALL = {
     "adhered-disk": dict(grid=64, domain_size=24.0, cell_radius=6.0, interface_width=0.8,
@@ -197,7 +199,7 @@ def test_time_series(results):
 
 def test_relaxation_with_its_kelvin_voigt_fit(results):
     ds = results["adhesion-failure"]
-    ax = plot.relaxation_curve(ds)
+    ax = relaxation_curve(ds)
     data, fit = ax.lines[:2]
     after = ds.stage.values == 1
     np.testing.assert_allclose(data.get_xdata()[1:], ds.time.values[after] - float(ds.removal_time))
@@ -210,7 +212,7 @@ def test_relaxation_with_its_kelvin_voigt_fit(results):
 
 def test_force_compression_with_the_cylinder_law(results):
     ds = results["plate-compression"]
-    ax = plot.force_compression(ds)
+    ax = force_compression(ds)
     points, fit = ax.lines[:2]
     np.testing.assert_array_equal(points.get_xdata(), ds.compression.values)
     np.testing.assert_array_equal(points.get_ydata(), ds.plate_force.values)
@@ -239,7 +241,7 @@ def test_hertz_curve_of_the_sphere():
                            "contact_fit": "Hertz: ..., E_eff = ...",
                            "parameters": json.dumps({"setup": {"cell_radius": radius,
                                                                "poisson_ratio": nu}})})
-    ax = plot.force_compression(ds)
+    ax = force_compression(ds)
     fit = ax.lines[1]
     np.testing.assert_allclose(np.interp(compression, fit.get_xdata(), fit.get_ydata()), force,
                                rtol=1e-3)
@@ -334,7 +336,8 @@ def test_sweep_figure_shows_the_headline_scalar():
                                           ("viscoelastic-compression", 2),
                                           ("micropipette", 2)])
 def test_standard_figure_of_each_setup(results, setup, panels, tmp_path):
-    assert set(plot.FIGURES) == set(SMALL)
+    assert all(plot.setup_figure(name) is not None for name in SMALL)
+    assert plot.setup_figure("no-such-setup") is None
     ds = results[setup]
     fig = plot.figure(ds)
     axes = [ax for ax in fig.axes if ax.get_label() != "<colorbar>"]

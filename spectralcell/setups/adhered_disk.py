@@ -183,3 +183,53 @@ def _postprocess(run: Run, state, history, elapsed) -> xr.Dataset:
                                     "relative error of the edge displacement"),
     }
     return complete_dataset(ds, run, history, elapsed, scalars, DIAGNOSTIC_UNITS)
+
+
+# -- the figure ----------------------------------------------------------------------
+
+
+def figure(dataset):
+    """The standard figure of an adhered-disk result, three panels: u_r/r_C
+    against r/R_C (simulation and analytic), the phase-field profiles, and the
+    tr Σ/σ0 map with the ρ = ½ and ψ = ½ contours.
+
+    Parameters
+    ----------
+    dataset : xarray.Dataset
+        The set-up's result (or its netCDF file read back).
+
+    Returns
+    -------
+    matplotlib.figure.Figure
+    """
+    from .. import plot
+
+    plt = plot.pyplot()
+    p = plot.setup_parameters(dataset)["setup"]
+    r_c = float(dataset["equilibrium_cell_radius"])
+    radius_ratio = dataset["radius"].values / p["cell_radius"]
+    fig, axes = plt.subplots(1, 3, figsize=(15, 4.3), constrained_layout=True)
+    ax = axes[0]
+    ax.plot(radius_ratio, dataset["u_r_profile"].values / r_c, label="simulation")
+    ax.plot(radius_ratio, dataset["u_r_analytic"].values / r_c, "k--", 
+            label="analytic (on r_C)")
+    ax.axvline(r_c / p["cell_radius"], color="0.6", lw=0.8)
+    ax.set_xlim(0, 1.2)
+    ax.set_xlabel("r / R_C")
+    ax.set_ylabel("u_r / r_C")
+    error = float(dataset["edge_displacement_error"])
+    ax.set_title(f"edge error {100 * error:+.2f} %")
+    ax.legend()
+    ax = axes[1]
+    ax.plot(radius_ratio, dataset["rho_profile"].values, label="ρ")
+    ax.plot(radius_ratio, dataset["psi_profile"].values, label="ψ")
+    ax.set_xlim(0, 1.2)
+    ax.set_xlabel("r / R_C")
+    ax.set_ylabel("phase field")
+    ax.legend()
+    sigma_d = plot.stress_scale(dataset)
+    plot.field_map(dataset, "stress_trace", ax=axes[2], scale=sigma_d,
+                   scale_label="tr Σ / (σ0 d)" if sigma_d else None)
+    plot.zoom(axes[2], 1.3 * p["cell_radius"])
+    fig.suptitle(dataset.attrs.get("title", ""))
+    return fig

@@ -192,3 +192,102 @@ def _postprocess(run: Run, state, history, elapsed) -> xr.Dataset:
             scalars["fit_window"] = (window, "s", "the fit covers [0, fit_window] after the "
                                                   "removal (99 % of the final change)")
     return complete_dataset(ds, run, history, elapsed, scalars, DIAGNOSTIC_UNITS)
+
+
+# -- the figure ----------------------------------------------------------------------
+
+
+def relaxation_curve(dataset, ax=None):
+    """The adhesion-failure relaxation: ⟨|u|⟩ − ⟨|u|⟩(removal) against the time
+    since the removal of the spot, with its Kelvin–Voigt fit
+    u_max[1 − exp(−t/τ_R)] (``plateau``, ``relaxation_time``) and the fit
+    window."""
+    from .. import plot
+    from ..fits import kelvin_voigt
+
+    plt = plot.pyplot()
+    if ax is None:
+        _, ax = plt.subplots(figsize=(6, 4), constrained_layout=True)
+    change = dataset["mean_displacement_change"]
+    removal = float(dataset["removal_time"]) if "removal_time" in dataset else 0.0
+    time = dataset["time"].values
+    after = (dataset["stage"].values == 1) if "stage" in dataset else time > removal
+    since = np.concatenate([[0.0], time[after] - removal])
+    values = np.concatenate([[0.0], change.values[after]])
+    ax.plot(since, values, "-", lw=1.8, label="simulation")
+    if "relaxation_time" in dataset and "plateau" in dataset:
+        tau, plateau = float(dataset["relaxation_time"]), float(dataset["plateau"])
+        fine = np.linspace(0.0, since.max(), 200)
+        fit_label = f"Kelvin–Voigt fit: τ_R = {tau:.3g} s, u_max = {plateau:.3g} µm"
+        if "fit_r_squared" in dataset:
+            fit_label += f", R² = {float(dataset['fit_r_squared']):.4f}"
+        ax.plot(fine, kelvin_voigt(fine, plateau, tau), "k--", lw=1, label=fit_label)
+        if "fit_window" in dataset:
+            ax.axvline(float(dataset["fit_window"]), color="0.6", lw=0.8, ls=":",
+                       label="end of the fit window")
+    ax.set_xlabel(f"time since the removal of the spot (t = {removal:.3g} s) [s]")
+    ax.set_ylabel(plot.label(change, width=40))
+    ax.legend(fontsize=8, loc="lower right")
+    return ax
+
+
+def figure(dataset):
+    """The standard figure of an adhesion-failure result: the relaxed cell
+    (tr Σ/(σ0 d), the spots, the removed one dotted, the ρ = ½ contour at the
+    removal blue dotted) and the relaxation with its Kelvin–Voigt fit
+    (:func:`relaxation_curve`).
+
+    Parameters
+    ----------
+    dataset : xarray.Dataset
+        The set-up's result (or its netCDF file read back).
+
+    Returns
+    -------
+    matplotlib.figure.Figure
+    """
+    from .. import plot
+
+    plt = plot.pyplot()
+    p = plot.setup_parameters(dataset)["setup"]
+    scale = plot.stress_scale(dataset)
+    fig, axes = plt.subplots(1, 2, figsize=(12, 4.6), constrained_layout=True,
+                             width_ratios=(1, 1.1))
+    ax = axes[0]
+    limits = plot.clipped_limits(dataset["stress_trace"].values / (scale or 1.0))
+    plot.field_map(dataset, "stress_trace", ax=ax, scale=scale, limits=limits,
+                   scale_label="tr Σ / (σ0 d)" if scale else None)
+    edge = p["hexagon_edge"]
+    plot.draw_spots(ax, spot_centers(edge), p["spot_radius"], 
+                    removed=(0,))   # the first is removed
+    title = f"relaxed, t = {float(dataset['time'][-1]):.3g} s"
+    if "removal_time" in dataset and dataset.sizes.get("snapshot", 0):
+        removal = float(dataset["removal_time"])
+        times = dataset["snapshot_time"].values
+        index = int(np.argmin(np.abs(times - removal)))
+        before = dataset["rho_snapshot"].isel(snapshot=index).values
+        ax.contour(dataset["x"].values, dataset["y"].values, before, levels=[0.5],
+               colors="tab:blue", linewidths=1.0, linestyles=":")
+        title += f"; blue dotted: ρ = ½ at the removal (t = {times[index]:.3g} s)"
+    plot.zoom(ax, edge + 3 * p["spot_radius"])
+    ax.set_title(title, fontsize=9)
+    if "mean_displacement_change" in dataset:
+        relaxation_curve(dataset, ax=axes[1])
+        axes[1].set_title("relaxation after the removal of the right-most spot (dotted)",
+                          fontsize=9)
+    else:
+        plot.time_series(dataset, "mean_displacement", ax=axes[1])
+        axes[1].set_title("no relaxation stage recorded", fontsize=9)
+    fig.suptitle(dataset.attrs.get("title", ""))
+    return fig
+
+
+def variable_axes(dataset, name, ax):
+    """Draw the variable ``name`` of a result on ``ax`` the set-up's own way:
+    ``mean_displacement_change`` as the relaxation with its fit
+    (:func:`relaxation_curve`). None for the variables the set-up has no
+    drawing of its own for (:func:`spectralcell.plot.variable_figure` then
+    draws them generically)."""
+    if name == "mean_displacement_change" and "relaxation_time" in dataset:
+        return relaxation_curve(dataset, ax=ax)
+    return None

@@ -135,3 +135,56 @@ def _postprocess(run: Run, state, history, elapsed) -> xr.Dataset:
                                               f"{edge} edge from the line between its spots")
                for edge, value in depths.items()}
     return complete_dataset(ds, run, history, elapsed, scalars, DIAGNOSTIC_UNITS)
+
+
+# -- the figure ----------------------------------------------------------------------
+
+
+def figure(dataset):
+    """The standard figure of an adhesion-pattern result: tr Σ/(σ0 d) on the
+    rectangular pattern with the spots, and tr Σ/(σ0 d) along y = 0 below it
+    on the same x axis, with the invagination depths.
+
+    Parameters
+    ----------
+    dataset : xarray.Dataset
+        The set-up's result (or its netCDF file read back).
+
+    Returns
+    -------
+    matplotlib.figure.Figure
+    """
+    from .. import plot
+
+    plt = plot.pyplot()
+    p = plot.setup_parameters(dataset)["setup"]
+    scale = plot.stress_scale(dataset)
+    fig, axes = plt.subplots(2, 1, figsize=(8, 7.2), constrained_layout=True,
+                             height_ratios=(1.25, 1))
+    limits = plot.clipped_limits(dataset["stress_trace"].values / (scale or 1.0))
+    plot.field_map(dataset, "stress_trace", ax=axes[0], scale=scale, limits=limits,
+                   scale_label="tr Σ / (σ0 d)" if scale else None)
+    plot.draw_spots(axes[0], shapes.rectangle_vertices(p["cell_width"], p["cell_height"]),
+                    p["spot_radius"])   # on the corners, as the set-up puts them
+    axes[0].axhline(0.0, color="0.3", lw=0.6, ls=":")
+    axes[0].set_title("tr Σ with the ρ = ½ (solid) and ψ = ½ (dashed) contours; spots "
+                      "green, colours clipped at the spots", fontsize=9)
+    ax = axes[1]
+    centerline = dataset["stress_trace_centerline"]
+    ax.plot(dataset["x"].values, centerline.values / (scale or 1.0), color="tab:red")
+    shift, radius = p.get("nucleus_shift", 0.0), p.get("nucleus_radius", 0.0)
+    ax.axvspan(shift - radius, shift + radius, color="0.9", zorder=0, label="initial nucleus")
+    ax.axhline(0.0, color="0.6", lw=0.6)
+    ax.set_xlim(axes[0].get_xlim())
+    ax.set_xlabel(plot.label(dataset["x"]))
+    ax.set_ylabel("tr Σ / (σ0 d) along y = 0" if scale else plot.label(centerline, width=40))
+    depths = {edge: float(dataset[f"invagination_depth_{edge}"])
+              for edge in ("top", "bottom", "left", "right")
+              if f"invagination_depth_{edge}" in dataset}
+    if depths:
+        ax.set_title("invagination depths: " + ", ".join(f"{edge} {value:.3g} µm"
+                                                         for edge, value in depths.items()),
+                     fontsize=9)
+    ax.legend(fontsize=8)
+    fig.suptitle(dataset.attrs.get("title", ""))
+    return fig

@@ -368,4 +368,114 @@ def _relaxation_postprocess(run: Run, state, history, elapsed):
     return ds
 
 
-__all__ = ["NAME", "PARAMETERS", "RELEASE", "viscoelastic_compression"]
+# -- the figure ----------------------------------------------------------------------
+
+
+def energy_relaxation(dataset, ax=None):
+    """The strain energy E_ε, the outside springs' energy E_γ, the
+    dissipated energy D and the interfaces' work W after the removal of the
+    plates, normalised by the energy stored at the removal, with the fits
+    E_0 exp(−2t/τ_R) and E_0 [1 − exp(−2t/τ_R)] (relaxation mode)."""
+    from .. import plot
+    from ..fits import exponential_decay, kelvin_voigt
+
+    plt = plot.pyplot()
+    if ax is None:
+        _, ax = plt.subplots(figsize=(6, 4.5), constrained_layout=True)
+    released = np.isfinite(dataset["dissipated_energy"].values)
+    since = dataset["time"].values[released] - float(dataset["release_start"])
+    strain = dataset["strain_energy"].values[released]
+    springs = dataset["suppression_energy"].values[released]
+    dissipated = dataset["dissipated_energy"].values[released]
+    stored = strain[0] + springs[0]
+    ax.plot(since, strain / stored, label="strain energy E_ε")
+    ax.plot(since, springs / stored, label="outside springs E_γ")
+    work = dataset["interface_work"].values[released]
+    ax.plot(since, dissipated / stored, label="dissipated D")
+    ax.plot(since, work / stored, label="interfaces' work W")
+    ax.plot(since, (strain + springs + dissipated - work) / stored, color="k", lw=0.8,
+            label="E_ε + E_γ + D − W")
+    if "relaxation_time_strain" in dataset:
+        tau_e = float(dataset["relaxation_time_strain"])
+        tau_d = float(dataset["relaxation_time_dissipated"])
+        initial = float(dataset["fitted_initial_energy"])
+        ax.plot(since, exponential_decay(since, initial, tau_e, 2.0) / stored, "--",
+                color="tab:blue",
+                label=f"E_0 exp(−2t/τ_R), τ_R = {tau_e:.3g} s")
+        ax.plot(since, kelvin_voigt(since, float(dataset["fitted_dissipated_plateau"]), tau_d / 2)
+                / stored, "--", color="tab:green",
+                label=f"E_0 [1 − exp(−2t/τ_R)], τ_R = {tau_d:.3g} s")
+    ax.set_xlabel("time since the removal of the plates [s]")
+    ax.set_ylabel("energy / (E_ε + E_γ) at the removal")
+    title = f"energy balance error {float(dataset['energy_balance_error']):.2%}"
+    if "effective_viscosity" in dataset:
+        title += (f"; E_eff = {float(dataset['effective_modulus']):.3g} kPa, η_eff = "
+                  f"{float(dataset['effective_viscosity']):.3g} kPa·s")
+    ax.set_title(title, fontsize=9)
+    ax.legend(fontsize=8)
+    return ax
+
+
+def _relaxation_figure(dataset):
+    """The quasi-static curve before the removal and the energies after it."""
+    from .. import plot
+
+    plt = plot.pyplot()
+    fig, axes = plt.subplots(1, 2, figsize=(12, 4.8), constrained_layout=True)
+    _plates.force_compression(dataset, ax=axes[0])
+    energy_relaxation(dataset, ax=axes[1])
+    fig.suptitle(dataset.attrs.get("title", ""))
+    return fig
+
+
+def figure(dataset):
+    """The standard figure of a viscoelastic-compression result. Plates at a
+    velocity: the plate force against the compression while they move, with
+    the force at the compression limit marked, and tr Σ at the end with the
+    plates' faces (at v = 0: the plate-compression figure); relaxation mode:
+    the quasi-static curve and the energies after the removal
+    (:func:`energy_relaxation`).
+
+    Parameters
+    ----------
+    dataset : xarray.Dataset
+        The set-up's result (or its netCDF file read back).
+
+    Returns
+    -------
+    matplotlib.figure.Figure
+    """
+    from .. import plot
+
+    p = plot.setup_parameters(dataset)["setup"]
+    if p.get("mode") == "relaxation":
+        return _relaxation_figure(dataset)
+    if not p.get("plate_velocity") or dataset["compression"].dims != ("time",):
+        return _plates.figure(dataset)
+    plt = plot.pyplot()
+    fig, axes = plt.subplots(1, 2, figsize=(12, 4.8), constrained_layout=True)
+    ax = axes[0]
+    ax.plot(dataset["compression"].values, dataset["plate_force"].values,
+            label=f"v = {p['plate_velocity']:g} µm/s")
+    limit = p.get("compression_limit", 0.05)
+    ax.axvline(limit, color="0.6", lw=0.8)
+    ax.plot([float(dataset["compression_at_limit"])],
+            [float(dataset["force_at_compression_limit"])], "o", color="k",
+            label=f"last δ/(2R_C) ≤ {limit:g}")
+    ax.set_xlabel(plot.label(dataset["compression"]))
+    ax.set_ylabel(plot.label(dataset["plate_force"]))
+    ax.legend()
+    _plates.plates_map(dataset, axes[1], p)
+    fig.suptitle(dataset.attrs.get("title", ""))
+    return fig
+
+
+def variable_axes(dataset, name, ax):
+    """Draw the variable ``name`` of a result on ``ax`` the set-up's own way:
+    as the plate-compression set-up draws it
+    (:func:`spectralcell.setups.plate_compression.variable_axes`)."""
+    return _plates.variable_axes(dataset, name, ax)
+
+
+__all__ = ["NAME", "PARAMETERS", "RELEASE", "viscoelastic_compression", "figure",
+           "energy_relaxation", "variable_axes"]
