@@ -143,6 +143,10 @@ class FFTEngine:
     ``inverse(a_hat)`` returns ``irfft2(a_hat, s=(ny, nx))``. Leading axes are
     a batch: a stack of ``m`` fields costs ``m`` FFTs, each run with the
     one-field plan. Returned arrays are fresh (never a view of an internal buffer).
+
+    The engine counts its transforms of single 2D fields (a batch of ``m``
+    counts ``m``) in :attr:`forward_count` and :attr:`inverse_count`;
+    :meth:`counts` reads both, :meth:`reset_counts` sets them to zero.
     """
 
     def __init__(self, shape, backend: str = "auto", threads: int = 1,
@@ -173,6 +177,10 @@ class FFTEngine:
         self.planner_effort = planner_effort
         #: the normalisation 1/(ny nx) of the inverse transform
         self.inverse_scale = 1.0 / (shape[0] * shape[1])
+        #: forward (real-to-complex) transforms of single fields so far
+        self.forward_count = 0
+        #: inverse (complex-to-real) transforms of single fields so far
+        self.inverse_count = 0
 
     def __repr__(self):
         return (f"FFTEngine(shape={self.shape}, backend={self.backend!r}, "
@@ -235,6 +243,29 @@ class FFTEngine:
         out[...] = array
         return out
 
+    # -- counters ---------------------------------------------------------
+    def counts(self) -> tuple[int, int]:
+        """``(forward, inverse)`` transforms of single fields since the
+        engine was made or :meth:`reset_counts` was called."""
+        return self.forward_count, self.inverse_count
+
+    @property
+    def transform_count(self) -> int:
+        """Forward plus inverse transforms of single fields so far."""
+        return self.forward_count + self.inverse_count
+
+    def reset_counts(self) -> None:
+        """Set both transform counters to zero."""
+        self.forward_count = self.inverse_count = 0
+
+    @staticmethod
+    def _fields(batch) -> int:
+        """Number of 2D fields in a batch of leading axes ``batch``."""
+        count = 1
+        for size in batch:
+            count *= size
+        return count
+
     # -- public -----------------------------------------------------------
     def empty_real(self, batch=()) -> np.ndarray:
         """Uninitialised real array ``batch + shape``, aligned for the engine."""
@@ -258,6 +289,7 @@ class FFTEngine:
         field = np.asarray(field, dtype=np.float64)
         if field.shape[-2:] != self.shape:
             raise ValueError(f"field shape {field.shape} does not end in grid shape {self.shape}")
+        self.forward_count += self._fields(field.shape[:-2])
         if self.backend == "scipy":
             return scipy.fft.rfft2(field, workers=self.threads)
         batch = field.shape[:-2]
@@ -280,6 +312,7 @@ class FFTEngine:
         """
         out = self.empty_real((count,))
         buffer = self.empty_spectral()
+        self.inverse_count += count
         if self.backend == "scipy":
             for i in range(count):
                 fill(i, buffer)
@@ -298,6 +331,7 @@ class FFTEngine:
         Returns ``(count, ny, nx//2+1)``."""
         out = self.empty_spectral((count,))
         buffer = self.empty_real()
+        self.forward_count += count
         if self.backend == "scipy":
             for i in range(count):
                 fill(i, buffer)
@@ -323,6 +357,7 @@ class FFTEngine:
         if field_hat.shape[-2:] != self.spectral_shape:
             raise ValueError(f"spectral shape {field_hat.shape} does not end in "
                              f"{self.spectral_shape}")
+        self.inverse_count += self._fields(field_hat.shape[:-2])
         if self.backend == "scipy":
             return scipy.fft.irfft2(field_hat, s=self.shape, workers=self.threads,
                                     overwrite_x=overwrite_input,

@@ -12,8 +12,9 @@ One step from t to t + Δt (backward Euler; BDF2 below):
    A'_ref (stiffest values × 0.55) and inverts it in Fourier space: one
    solve, no inner iteration; the stiffness difference is explicit.
    ``"implicit-pcg"`` solves the variable-coefficient system by conjugate
-   gradients preconditioned with (ξ/Δt + A'_ref)⁻¹ (MODEL.md, "known
-   weakness": every region relaxes at its own rate, outside the cell too).
+   gradients preconditioned with (ξ/Δt + A'_ref)⁻¹ (docs/model.md,
+   "The semi-implicit split": every region relaxes at its own rate, outside
+   the cell too).
    The mass term ξ/Δt stays, which keeps the system well conditioned.
 3. Material velocity v = δ/Δt; phase fields by the stabilised IMEX step
 
@@ -65,14 +66,17 @@ from __future__ import annotations
 import dataclasses
 import logging
 import math
-import sys
-from dataclasses import dataclass, field
+from dataclasses import dataclass
+from functools import partial
 
 import numpy as np
 
-from . import kernels
+from . import kernels, schemes
+from .control import StepController
 from .model import Model
 from .params import Numerics
+from .solvers import (SOLVERS, ConstantReference, MechanicsSolver,  # noqa: F401
+                      PreconditionedCG, SolveResult, _power_of_ten)
 
 logger = logging.getLogger(__name__)
 
@@ -156,308 +160,56 @@ class NonFiniteError(FloatingPointError):
     """A step produced NaN/Inf or a runaway displacement."""
 
 
-# -- mechanics schemes (a registry) --------------------------------------------
-
-
-def _dot(a, b) -> float:
-    """Euclidean inner product of two real arrays of any shape (fixed order)."""
-    return float(kernels.dot(a, b))
-
-
-def _start(residual, guess, apply, target, norm0):
-    """Start of an inner solve: ``(increment, r, iterations, done)`` from the
-    extrapolated increment of the previous step (``guess``, one operator
-    application) or from zero (also when the guess leaves a larger residual
-    than zero does, ``norm0`` = ‖residual‖); ``done`` when the guess already
-    meets ``target``."""
-    if guess is None:
-        return np.zeros_like(residual), residual.copy(), 0, False
-    increment = guess.copy()
-    r = residual - apply(increment)
-    norm = math.sqrt(_dot(r, r))
-    if norm > norm0:
-        # the guess is worse than none (the velocity turned): start from zero
-        return np.zeros_like(residual), residual.copy(), 1, False
-    return increment, r, 1, norm <= target
-
-
-def _power_of_ten(count: int) -> bool:
-    """True for 1, 10, 100, ...: when a repeated warning is logged."""
-    digits = str(count)
-    return digits[0] == "1" and set(digits[1:]) <= {"0"}
-
-
-class MechanicsScheme:
-    """Solves (ξ/Δt + A') δ = r₀ for the displacement increment δ."""
-
-    name = ""
-    #: FFTs per call besides those of the inner iterations
-    ffts_per_solve = 0
-    ffts_per_iteration = 0
-
-    def solve(self, model: Model, mechanics, residual, mass, numerics: Numerics, floor=0.0,
-              guess=None, base_hat=None):
-        """Return ``(increment, iterations, total_hat)``; ``total_hat`` is the
-        rfft2 of u + increment, where ``base_hat`` (the rfft2 of u) is given
-        and the scheme had the increment's transform at no cost, else ``None``.
-
-        ``floor`` is an absolute residual norm below which an inner solve may
-        stop; ``guess`` an initial increment for it (schemes without an inner
-        solve ignore both).
-        """
-        raise NotImplementedError
-
-
-class ConstantReference(MechanicsScheme):
-    """A'_ref in Fourier space, no inner iteration."""
-
-    name = "semi-implicit"
-    ffts_per_solve = 4
-
-    def solve(self, model, mechanics, residual, mass, numerics, floor=0.0, guess=None,
-              base_hat=None):
-        lam_ref, mu_ref, k_ref = model.reference_moduli(mechanics)
-        fft = model.fft
-        vector_hat = fft.forward(residual)
-        if base_hat is None:
-            model.reference_inverse(vector_hat, mass, lam_ref, mu_ref, k_ref, overwrite=True)
-            vector_hat *= fft.inverse_scale
-            total_hat = None
-        else:
-            # one pass: δ̂/N into the transform's input and û + δ̂ for the new state
-            total_hat = fft.empty_spectral((2,))
-            kernels.reference_solve(vector_hat, base_hat, model._kxd, model._kyd,
-                                    model._inverse_k2, mass + k_ref, lam_ref, mu_ref,
-                                    fft.inverse_scale, total_hat)
-        increment = fft.inverse(vector_hat, overwrite_input=True, normalise=False)
-        return increment, 0, total_hat
-
-
-class PreconditionedCG(MechanicsScheme):
-    """Conjugate gradients on the variable-coefficient system.
-
-    The operator is symmetric positive definite (mass + springs + elastic
-    energy); the preconditioner is the constant-reference Fourier inverse plus
-    the inverse of the operator's diagonal (additive, so that regions far
-    softer than the reference, outside the cell and in the interface tails,
-    are preconditioned too). Stops when ‖r‖ ≤ max(``cg_tolerance`` ‖r₀‖,
-    floor), the floor being a tenth of the equilibrium tolerance in units of
-    the driving force: near equilibrium the inner solve costs little.
-    """
-
-    name = "implicit-pcg"
-    #: inner solves of axial symmetry that stagnated (BiCGSTAB), this stepper
-    stagnations = 0
-    #: ‖r‖ at the end of the last solve (the part of the force balance it left)
-    last_residual_norm = 0.0
-    ffts_per_solve = 0
-    # preconditioner 6 (r̂, Ĵr, z), operator 8 (strain 3, stress 3, divergence 2)
-    ffts_per_iteration = 14
-
-    def solve(self, model, mechanics, residual, mass, numerics, floor=0.0, guess=None,
-              base_hat=None):
-        if model.axisymmetric:
-            return self._solve_axisymmetric(model, mechanics, residual, mass, numerics, floor,
-                                            guess)
-        fft = model.fft
-        reference = model.reference_moduli(mechanics, self.reference_factor)
-        jacobi = self.jacobi(model, mechanics, mass) if self.additive else None
-        scratch = fft.empty_real((2,)) if self.additive else None
-
-        def precondition(r):
-            """z = P⁻¹ r with its transform; returns (z, ẑ, r·z)."""
-            z_hat = model.reference_inverse(fft.forward(r), mass, *reference, overwrite=True)
-            z = fft.inverse(z_hat * fft.inverse_scale, overwrite_input=True, normalise=False)
-            if jacobi is None:
-                return z, z_hat, _dot(r, z)
-            rz = kernels.jacobi_add(jacobi, r, z, scratch)
-            z_hat += fft.forward(scratch)
-            return z, z_hat, rz
-
-        def operator(p, p_hat, out):
-            """out = A p; returns p·A p."""
-            divergence, _ = model.stress_divergence(p_hat, mechanics, active=False)
-            return kernels.operator_finish(p, divergence, mechanics.stiffness, mass, out)
-
-        norm0 = math.sqrt(_dot(residual, residual))
-        if norm0 == 0.0 or norm0 <= floor:
-            self.last_residual_norm = norm0
-            return np.zeros_like(residual), 0, None
-        target = max(numerics.cg_tolerance * norm0, floor)
-        iterations = 0
-        ap = fft.empty_real((2,))
-
-        def apply(x):
-            operator(x, fft.forward(x), ap)
-            return ap
-
-        increment, r, iterations, done = _start(residual, guess, apply, target, norm0)
-        if done:
-            self.last_residual_norm = math.sqrt(_dot(r, r))
-            return increment, iterations, None
-        z, z_hat, rz = precondition(r)
-        p, p_hat = z, z_hat
-        while iterations < numerics.cg_max_iterations:
-            alpha = rz / operator(p, p_hat, ap)
-            norm = math.sqrt(kernels.cg_update(increment, r, p, ap, alpha))
-            iterations += 1
-            if norm <= target:
-                break
-            z, z_hat, rz_new = precondition(r)
-            beta = rz_new / rz
-            rz = rz_new
-            kernels.add_scaled(p, z, beta)
-            kernels.add_scaled(p_hat, z_hat, beta)
-        else:
-            logger.warning("CG stopped at cg_max_iterations = %d with relative residual %.3g",
-                           numerics.cg_max_iterations, math.sqrt(_dot(r, r)) / norm0)
-        self.last_residual_norm = math.sqrt(_dot(r, r))
-        return increment, iterations, None
-
-    def _solve_axisymmetric(self, model, mechanics, residual, mass, numerics, floor, guess):
-        """Axial symmetry: A is symmetric only in the r-weighted inner
-        product, and its discrete spectral form (accurate, with the 1/r terms)
-        only approximately; an exactly symmetric energy form, Bᵀ|r|CB, was
-        tried and found inaccurate next to the axis, where |r| has a kink
-        (its increments made the time stepping diverge). So the system is
-        solved as it is, by BiCGSTAB (van der Vorst 1992, right-preconditioned;
-        no symmetry needed) with the preconditioner of the plane solve plus
-        the hoop stiffness (λ + 2μ)/r² on the u_r diagonal. Each iteration
-        applies A and the preconditioner twice (28 FFTs), counted as two
-        iterations.
-        """
-        fft = model.fft
-        reference = model.reference_moduli(mechanics, self.reference_factor)
-        jacobi = self.jacobi(model, mechanics, mass, model._inverse_r)
-
-        def precondition(r):
-            z_hat = model.reference_inverse(fft.forward(r), mass, *reference, overwrite=True)
-            z = fft.inverse(z_hat * fft.inverse_scale, overwrite_input=True, normalise=False)
-            z += jacobi * r
-            return z
-
-        def operator(p):
-            return model.apply_operator(p, fft.forward(p), mechanics, mass)
-
-        norm0 = math.sqrt(_dot(residual, residual))
-        if norm0 == 0.0 or norm0 <= floor:
-            self.last_residual_norm = norm0
-            return np.zeros_like(residual), 0, None
-        target = max(numerics.cg_tolerance * norm0, floor)
-        increment, r, iterations, done = _start(residual, guess, operator, target, norm0)
-        if done:
-            self.last_residual_norm = math.sqrt(_dot(r, r))
-            return increment, iterations, None
-        # BiCGSTAB's residual is not monotone and it can stagnate (seen next
-        # to the axis where a plate presses the cell's interface): keep the
-        # best iterate, and when 100 iterations brought no 1 % gain restart
-        # from it with a fresh shadow residual (up to ``restarts`` times),
-        # then stop with the best
-        best_increment, best_r = increment.copy(), r.copy()
-        norm = best = best_exact = math.sqrt(_dot(r, r))
-        since_best, restarts = 0, 0
-        shadow = r.copy()
-        rho_old = alpha = omega = 1.0
-        v = np.zeros_like(r)
-        p = np.zeros_like(r)
-        while iterations < numerics.cg_max_iterations:
-            # norm = ‖r‖ of the current iterate
-            if norm < best_exact:
-                best_exact = norm
-                best_increment[...] = increment
-                best_r[...] = r
-            if norm < 0.99 * best:
-                best, since_best = norm, 0
-            elif since_best >= 100:
-                if restarts < self.restarts:
-                    restarts += 1
-                    increment[...] = best_increment
-                    r, norm = best_r.copy(), best_exact
-                    shadow = r.copy()
-                    rho_old = alpha = omega = 1.0
-                    v, p = np.zeros_like(r), np.zeros_like(r)
-                    best, since_best = best_exact, 0
-                    continue
-                self.stagnations += 1
-                # a long axisymmetric run can stagnate hundreds of times: log the
-                # 1st, 10th, 100th, ... (each with the count so far), not every one
-                count = self.stagnations
-                if _power_of_ten(count):
-                    logger.warning("BiCGSTAB stagnated at a relative residual of %.3g after "
-                                   "%d iterations and %d restart%s (%d time%s in this run so "
-                                   "far; logged at the 1st, 10th, 100th, ...)",
-                                   best_exact / norm0, iterations, restarts,
-                                   "" if restarts == 1 else "s", count,
-                                   "" if count == 1 else "s")
-                break
-            since_best += 2
-            rho = _dot(shadow, r)
-            if rho == 0.0:
-                break
-            beta = (rho / rho_old) * (alpha / omega)
-            p = r + beta * (p - omega * v)
-            y = precondition(p)
-            v = operator(y)
-            alpha = rho / _dot(shadow, v)
-            s = r - alpha * v
-            iterations += 1
-            s_norm = math.sqrt(_dot(s, s))
-            if s_norm <= target:
-                increment += alpha * y
-                r, norm = s, s_norm
-                break
-            z = precondition(s)
-            t = operator(z)
-            tt = _dot(t, t)
-            omega = _dot(t, s) / tt if tt > 0 else 0.0
-            increment += alpha * y + omega * z
-            r = s - omega * t
-            iterations += 1
-            norm = math.sqrt(_dot(r, r))
-            if norm <= target or omega == 0.0:
-                break
-            rho_old = rho
-        else:
-            logger.warning("BiCGSTAB stopped at cg_max_iterations = %d with relative residual "
-                           "%.3g", numerics.cg_max_iterations,
-                           min(best_exact, norm) / norm0)
-        if norm > best_exact:
-            increment, norm = best_increment, best_exact
-        self.last_residual_norm = norm
-        return increment, iterations, None
-
-    additive = True
-    #: restarts of a stagnated BiCGSTAB solve (axial symmetry) from its best iterate
-    restarts = 2
-    #: fraction of the stiffest moduli taken as the Fourier reference (CG is
-    #: stable with any; a softer reference suits the soft cytoplasm better)
-    reference_factor = 0.05
-
-    @staticmethod
-    def jacobi(model, mechanics, mass, inverse_r=None):
-        """Inverse of the diagonal of A (pointwise, both components).
-
-        For Fourier differentiation the diagonal of −∇·(C ∇) at a point is the
-        local modulus times the grid mean of k²: (λ + 2μ)⟨k_x²⟩ + μ⟨k_y²⟩ for
-        u_x (and x ↔ y for u_y), ⟨k²⟩ = (π/Δ)²/3. With ``inverse_r`` (axial
-        symmetry, 1/r) the u_r row also has the hoop stiffness (λ + 2μ)/r².
-        """
-        grid = model.grid
-        mean_kx2 = (np.pi / grid.dx) ** 2 / 3.0
-        mean_ky2 = (np.pi / grid.dy) ** 2 / 3.0
-        mu, lam = mechanics.shear_modulus, mechanics.lame_lambda
-        base = mass + mechanics.stiffness
-        first = base + (lam + 2 * mu) * mean_kx2 + mu * mean_ky2
-        second = base + mu * mean_kx2 + (lam + 2 * mu) * mean_ky2
-        if inverse_r is not None:
-            first = first + (lam + 2 * mu) * inverse_r * inverse_r
-        return np.stack([1.0 / first, 1.0 / second])
-
-
-SCHEMES = {cls.name: cls for cls in (ConstantReference, PreconditionedCG)}
-
-
 # -- the stepper ---------------------------------------------------------------
+
+
+@dataclass
+class _StepWork:
+    """What the sub-steps of one step share: the start state, the schemes
+    the step uses, the phase fields the mechanics sees, the force imbalance
+    and the output buffers."""
+
+    state: State
+    #: time scheme of the mechanics and of the phase update this step
+    mechanics_scheme: schemes.TimeScheme
+    phase_scheme: schemes.TimeScheme
+    #: the phase fields are extrapolated (and take the phase scheme's history)
+    phase_history: bool
+    #: rfft2 of (ρ, ψ) at the start, or None (``Model.fields`` transforms them)
+    current_hats: np.ndarray | None
+    #: rfft2 of u at the start
+    u_hat: np.ndarray
+    displacement: np.ndarray
+    velocity: np.ndarray
+    #: the advecting velocity u̇⁺ (the ``velocity`` array itself without history)
+    rate: np.ndarray
+    error_control: bool
+    fields: object = None
+    mechanics: object = None
+    r0: np.ndarray | None = None
+    drive_sq: float = 0.0
+    residual: float = float("nan")
+    floor: float = 0.0
+    iterations: int = 0
+    #: max |u̇⁺·∇φ| of ρ and ψ from the explicit phase-field terms
+    changes: list = dataclasses.field(default_factory=lambda: [0.0, 0.0])
+    phases_finite: list = dataclasses.field(default_factory=lambda: [True, True])
+
+
+@dataclass
+class _Trial:
+    """One trial of a step of a given Δt."""
+
+    result: SolveResult
+    coefficients: schemes.MechanicsCoefficients
+    error: float
+    #: the error control's factor on Δt (1: accepted by it)
+    shrink: float
+    change: float = float("nan")
+    explicit_hat: np.ndarray | None = None
+    finite: bool = True
+    largest: float = 0.0
+    rate_sq: float = float("nan")
 
 
 class Stepper:
@@ -467,26 +219,40 @@ class Stepper:
     ----------
     model : Model
     numerics : Numerics
+
+    Attributes
+    ----------
+    solver : spectralcell.solvers.MechanicsSolver
+        The mechanics solver ``numerics.scheme`` names.
+    time_scheme : spectralcell.schemes.TimeScheme
+        The scheme of ``numerics.time_order`` (backward Euler with a solver
+        without inner iteration); steps without the history it needs take
+        :attr:`start_scheme`.
+    controller : spectralcell.control.StepController
     """
 
     def __init__(self, model: Model, numerics: Numerics):
         self.model, self.numerics = model, numerics
-        self._warned_limit = False
-        if model.geometry.axisymmetric and numerics.scheme != "implicit-pcg":
-            raise ValueError(f"scheme = {numerics.scheme!r} is not available in axial symmetry: "
-                             "its 1/r terms would be explicit and limit dt near the axis; use "
+        solver_class = SOLVERS[numerics.scheme]
+        if solver_class.explicit and not model.geometry.explicit_mechanics:
+            raise ValueError(f"scheme = {numerics.scheme!r} is not available in the "
+                             f"{model.geometry.name} geometry (in axial symmetry its 1/r terms "
+                             "would be explicit and limit dt near the axis); use "
                              "scheme = 'implicit-pcg'")
-        self.scheme = SCHEMES[numerics.scheme]()
+        self.solver = solver_class()
+        self.start_scheme = schemes.scheme_for_order(1)
+        self.time_scheme = (schemes.scheme_for_order(numerics.time_order)
+                            if self.solver.iterative else self.start_scheme)
+        self.controller = StepController(model, numerics)
         self.stabilisation = 2.0 * model.cell.well_depth
-        # phase-field derivatives 10, force residual 8, solve, phase update 4
-        # (+ 2 for ρ̂, ψ̂ and 2 for û when the state does not carry them)
-        self.ffts_per_step = 10 + 8 + self.scheme.ffts_per_solve + 4
-        #: (forward, inverse) transforms of a step from a state carrying its spectra
-        self.ffts_per_step_split = (3 + 2 + self.scheme.ffts_per_solve // 2,
-                                    10 + 3 + 2 + 2 + self.scheme.ffts_per_solve // 2)
+
+    @property
+    def scheme(self) -> MechanicsSolver:
+        """The mechanics solver (the name ``Numerics.scheme`` gives it)."""
+        return self.solver
 
     def __repr__(self):
-        return f"Stepper({self.scheme.name}, dt = {self.numerics.dt:g} s, model = {self.model!r})"
+        return f"Stepper({self.solver.name}, dt = {self.numerics.dt:g} s, model = {self.model!r})"
 
     def initial_state(self, rho, psi, displacement=None) -> State:
         shape = self.model.grid.shape
@@ -514,219 +280,190 @@ class Stepper:
     def step(self, state: State, dt_limit: float | None = None):
         """One accepted step; returns ``(new_state, StepInfo)``.
 
-        ``dt_limit`` caps the step (to land on an output time).
+        ``dt_limit`` caps the step (to land on an output time). The
+        sub-steps: the schemes and buffers of the step (:meth:`_begin`),
+        the phase fields the mechanics sees and the force imbalance
+        (:meth:`_prepare`), trial steps until the controller accepts one
+        (:meth:`_attempt`, retried shorter by
+        :meth:`~spectralcell.control.StepController.settle`), the phase
+        update (:meth:`_update_phases`), the checks, the next step size
+        and the new state. ``StepInfo.ffts`` is the FFT engine's count.
         """
-        model, numerics = self.model, self.numerics
-        cell, fft = model.cell, model.fft
-        limit = model.step_limit()
-        if limit < numerics.dt and not self._warned_limit:
-            limiting = min(model.forces, key=lambda term: term.step_limit(cell, model.grid))
-            logger.warning("the time step is limited to %.3g s (below dt = %.3g s) by the "
-                           "explicitly treated force term %s%s", limit, numerics.dt,
-                           limiting.name, " (0.5 ξΔx²/λ_S)" if limiting.name ==
-                           "cortical_tension" else "")
-            self._warned_limit = True
-        dt = min(state.dt or numerics.dt, numerics.dt, limit)
+        fft, controller = self.model.fft, self.controller
+        counted = fft.transform_count
         history_known = state.velocity is not None and state.previous_dt > 0
-        if numerics.adaptive and numerics.error_tolerance > 0 and not history_known:
-            # the first step of a run, or after a stage changed the forces, has
-            # no error estimate (that needs the previous increment) while the
-            # velocity jumps: start it at Δt·sqrt(tol) and let the error control
-            # grow the steps from there. (Taken at the last step length of the
-            # stage before, it lost ~1 % of the stored energy to backward
-            # Euler's numerical dissipation after a removal of the plates.)
-            dt = min(dt, numerics.dt * math.sqrt(numerics.error_tolerance))
-        if dt_limit is not None:
-            dt = min(dt, dt_limit)
-        ffts = self.ffts_per_step
-        second_order = (numerics.time_order == 2 and history_known
-                        and self.scheme.name == "implicit-pcg")
-        # BDF2 takes the phase fields to second order as well where the
-        # previous ones are known: the mechanics and the explicit phase-field
-        # terms see them extrapolated to the step's end (see the module docs).
-        # Not with a force term that limits the step (the explicit cortical
-        # tension): through the extrapolated shape it went unstable at its
-        # backward-Euler limit.
-        phase_history = second_order and state.previous_phases is not None \
-            and state.previous_phase_hats is not None and math.isinf(model.step_limit())
-        keep_history = numerics.time_order == 2 and self.scheme.name == "implicit-pcg"
+        dt = controller.first_step(state, history_known, dt_limit)
+        work = self._begin(state, history_known)
+        self._prepare(work, dt)
+        # an inner solve need not go below a tenth of the equilibrium tolerance
+        drive_sq = work.drive_sq
+        work.floor = (0.1 * self.numerics.equilibrium_tolerance * math.sqrt(drive_sq)
+                      if drive_sq else 0.0)
+        trial, dt, rejected = controller.settle(self._attempt, work, dt)
+        if trial.explicit_hat is None:  # dt reached its floor while rejected
+            self._advance(work, trial, dt)
+        rho_new, psi_new, phase_hats = self._update_phases(work, trial, dt)
+        self._check(work.phases_finite, trial.finite, trial.largest, state, dt)
+        dt_next = controller.next_step(dt, trial.change, trial.error, work.error_control)
+        previous = (None, None)
+        if self.time_scheme.needs_previous_phases:
+            previous = (np.stack([state.rho, state.psi]), self._phase_hats(work))
+        new_state = State(rho_new, psi_new, work.displacement, state.time + dt, state.step + 1,
+                          dt_next, work.velocity, phase_hats, trial.result.total_hat, dt,
+                          *previous)
+        return new_state, StepInfo(dt, work.residual, trial.change, rejected, work.iterations,
+                                   fft.transform_count - counted, trial.error,
+                                   self._settled(work, trial))
+
+    def _begin(self, state, history_known) -> _StepWork:
+        """The schemes of this step, the start spectra and the buffers.
+
+        The time scheme's mechanics needs the previous velocity; its phase
+        update (with the extrapolated phase fields) also the previous phase
+        fields, and no force term that limits the step (the explicit
+        cortical tension went unstable through the extrapolated shape at its
+        backward-Euler limit; docs/model.md, "Time order")."""
+        model, fft, scheme = self.model, self.model.fft, self.time_scheme
+        # the step can take the time scheme where the history it needs is known
+        history_met = history_known or not scheme.needs_previous_velocity
+        phase_history = (history_met and scheme.needs_previous_phases
+                         and state.previous_phases is not None
+                         and state.previous_phase_hats is not None
+                         and math.isinf(model.step_limit()))
         current_hats = state.phase_hats
-        if current_hats is None and (phase_history or keep_history):
+        if current_hats is None and (phase_history or scheme.needs_previous_phases):
             stack = fft.empty_real((2,))
             stack[0], stack[1] = state.rho, state.psi
             current_hats = fft.forward(stack)
-            ffts += 2
-        elif current_hats is None:
-            ffts += 2  # fields() transforms them
         model.set_time(state.time)  # time-dependent terms (moving plates) at the step's start
         u_hat = state.displacement_hat
         if u_hat is None:
             u_hat = fft.forward(state.displacement)
-            ffts += 2
+        velocity = fft.empty_real((2,))
+        return _StepWork(state, scheme if history_met else self.start_scheme,
+                         scheme if phase_history else self.start_scheme, phase_history,
+                         current_hats, u_hat, fft.empty_real((2,)), velocity,
+                         fft.empty_real((2,)) if phase_history else velocity,
+                         self.controller.error_control(history_known))
 
-        def prepare(dt):
-            """Phase fields the step's mechanics and explicit terms see, their
-            derivatives and coefficients, and the force imbalance r₀ at u."""
-            if phase_history:
-                omega = dt / state.previous_dt
-                phases = fft.empty_real((2,))
-                kernels.extrapolate(state.rho, state.psi, state.previous_phases, omega, phases)
-                hats = (1.0 + omega) * current_hats - omega * state.previous_phase_hats
-                fields = model.fields(phases[0], phases[1], hats)
-            else:
-                fields = model.fields(state.rho, state.psi, current_hats)
-            mechanics = model.mechanics(fields)
-            r0, residual_sq, drive_sq = model.force_residual(state.displacement, u_hat, fields,
-                                                             mechanics)
-            return fields, mechanics, r0, residual_sq, drive_sq
+    def _prepare(self, work: _StepWork, dt: float):
+        """Phase fields the step's mechanics and explicit terms see (φ, or φ*
+        extrapolated to the step's end), their derivatives and coefficients,
+        the force imbalance r₀ at u and the equilibrium residual."""
+        model, state = self.model, work.state
+        if work.phase_history:
+            omega = work.phase_scheme.extrapolation(dt, state.previous_dt)
+            phases = model.fft.empty_real((2,))
+            kernels.extrapolate(state.rho, state.psi, state.previous_phases, omega, phases)
+            hats = (1.0 + omega) * work.current_hats - omega * state.previous_phase_hats
+            work.fields = model.fields(phases[0], phases[1], hats)
+        else:
+            work.fields = model.fields(state.rho, state.psi, work.current_hats)
+        work.mechanics = model.mechanics(work.fields)
+        work.r0, residual_sq, work.drive_sq = model.force_residual(
+            state.displacement, work.u_hat, work.fields, work.mechanics)
+        work.residual = self._relative(residual_sq, work.drive_sq)
 
-        fields, mechanics, r0, residual_sq, drive_sq = prepare(dt)
-        residual = self._relative(residual_sq, drive_sq)
-        limit = numerics.max_phase_change
-        rejected, iterations = 0, 0
-        # an inner solve need not go below a tenth of the equilibrium tolerance
-        floor = 0.1 * numerics.equilibrium_tolerance * math.sqrt(drive_sq) if drive_sq else 0.0
-        error_control = numerics.adaptive and numerics.error_tolerance > 0 and history_known
-        inner_solve = self.scheme.ffts_per_iteration > 0
-        displacement, velocity = fft.empty_real((2,)), fft.empty_real((2,))
-        # the advecting velocity u̇⁺: δ/Δt (backward Euler) or the BDF2 derivative
-        rate = fft.empty_real((2,)) if phase_history else velocity
-        changes = [0.0, 0.0]
-        current = [fields]
+    def _attempt(self, work: _StepWork, dt: float, retried: bool) -> _Trial:
+        """A trial step of length ``dt``: the mechanics solve, its error
+        estimate and the phase change (with the explicit phase-field terms
+        where the error control does not reject it already)."""
+        state, numerics = work.state, self.numerics
+        if retried and work.phase_history:  # the extrapolation depends on Δt
+            self._prepare(work, dt)
+        scheme = work.mechanics_scheme
+        coefficients = scheme.mechanics(self.model.cell.friction, dt, state.previous_dt)
+        rhs = scheme.right_hand_side(work.r0, coefficients, state.velocity)
+        guess = (None if state.velocity is None or not self.solver.iterative
+                 else state.velocity * dt)
+        result = self.solver.solve(self.model, work.mechanics, rhs, coefficients.mass, numerics,
+                                   work.floor, guess, base_hat=work.u_hat)
+        work.iterations += result.iterations
+        error, shrink = float("nan"), 1.0
+        if work.error_control:
+            error, shrink = self.controller.error_shrink(result.increment, state, dt)
+        trial = _Trial(result, coefficients, error, shrink)
+        if shrink < 1.0:
+            # rejected already: the advective change (for the same shrink
+            # as if both were tested together) without the phase work
+            trial.change = kernels.advective_change(result.increment, work.fields.grad_rho,
+                                                    work.fields.grad_psi)
+        else:
+            self._advance(work, trial, dt)
+            changes = work.changes
+            trial.change = dt * max(changes) if not any(c != c for c in changes) else math.nan
+        if not math.isfinite(trial.change):
+            raise NonFiniteError(
+                f"the displacement became non-finite at step {state.step + 1}, "
+                f"t = {state.time + dt:.6g} s (dt = {dt:.3g} s); the forces are not "
+                "finite: check the parameters, reduce dt or max_phase_change")
+        return trial
 
-        def explicit_part(index, out):
-            # N(φ, u̇⁺) + S φ (φ extrapolated for BDF2); the kernel also gives
-            # max |u̇⁺·∇φ|, the advective change per unit time
-            step_fields = current[0]
-            phi, grad, hessian = ((step_fields.rho, step_fields.grad_rho,
-                                   step_fields.hessian_rho) if index == 0 else
-                                  (step_fields.psi, step_fields.grad_psi,
-                                   step_fields.hessian_psi))
-            changes[index] = kernels.phase_explicit(
-                phi, grad, hessian, rate, cell.diffusion, cell.well_depth,
-                self.stabilisation, model._gradient_floor, out)
-
-        def advance(increment, dt, mass, omega):
-            """u⁺, δ/Δt and the advecting velocity; returns (finite, max |u⁺|,
-            Σ ρ² |ξ u̇⁺|² or NaN)."""
-            finite, largest = kernels.advance_displacement(state.displacement, increment, dt,
-                                                           displacement, velocity)
-            friction = cell.friction
-            if not inner_solve:
-                return finite, largest, float("nan")
+    def _advance(self, work: _StepWork, trial: _Trial, dt: float):
+        """u⁺, δ/Δt, the advecting velocity u̇⁺ (with Σ ρ² |ξ u̇⁺|² for an
+        inner solve) and the transforms of the explicit phase-field terms."""
+        increment = trial.result.increment
+        trial.finite, trial.largest = kernels.advance_displacement(
+            work.state.displacement, increment, dt, work.displacement, work.velocity)
+        if self.solver.iterative:
+            friction = self.model.cell.friction
             # the rate of a step without phase history only measures (rate
             # is then the velocity array itself: write elsewhere)
-            out = rate if phase_history else fft.empty_real((2,))
-            if second_order:
-                norm = kernels.bdf2_rate(current[0].rho, increment, state.velocity,
-                                         mass / friction, omega / (1 + omega), out)
-            else:
-                norm = kernels.bdf2_rate(current[0].rho, increment, increment, 1.0 / dt, 0.0,
-                                         out)
-            return finite, largest, friction * friction * norm
+            out = work.rate if work.phase_history else self.model.fft.empty_real((2,))
+            previous = (work.state.velocity if work.mechanics_scheme.needs_previous_velocity
+                        else increment)
+            norm = kernels.bdf2_rate(work.fields.rho, increment, previous,
+                                     *trial.coefficients.rate_weights, out)
+            trial.rate_sq = friction * friction * norm
+        trial.explicit_hat = self.model.fft.forward_each(2, partial(self._explicit_part, work))
 
-        while True:
-            friction = cell.friction
-            if second_order:
-                # variable-step BDF2 for the increment δ = u⁺ − u, ω = Δt/Δt_prev:
-                # (ξ(1+2ω)/((1+ω)Δt) + A') δ = r₀ + ξ ω/(1+ω) v_prev
-                omega = dt / state.previous_dt
-                mass = friction * (1 + 2 * omega) / ((1 + omega) * dt)
-                rhs = r0 + (friction * omega / (1 + omega)) * state.velocity
-            else:
-                omega = 0.0
-                mass, rhs = friction / dt, r0
-            guess = None if state.velocity is None or not inner_solve else state.velocity * dt
-            increment, its, displacement_hat = self.scheme.solve(
-                model, mechanics, rhs, mass, numerics, floor, guess, base_hat=u_hat)
-            iterations += its
-            error = float("nan")
-            shrink = 1.0
-            if error_control:
-                error = self._error_estimate(increment, state, dt)
-                if error > numerics.error_tolerance:
-                    shrink = max(0.2, 0.9 * math.sqrt(numerics.error_tolerance / error))
-            if shrink < 1.0:
-                # rejected already: the advective change (for the same shrink
-                # as if both were tested together) without the phase work
-                change = kernels.advective_change(increment, fields.grad_rho, fields.grad_psi)
-                explicit_hat = None
-            else:
-                finite, largest, rate_sq = advance(increment, dt, mass, omega)
-                explicit_hat = fft.forward_each(2, explicit_part)
-                change = dt * max(changes) if not any(c != c for c in changes) else math.nan
-            if not math.isfinite(change):
-                raise NonFiniteError(
-                    f"the displacement became non-finite at step {state.step + 1}, "
-                    f"t = {state.time + dt:.6g} s (dt = {dt:.3g} s); the forces are not "
-                    "finite: check the parameters, reduce dt or max_phase_change")
-            if numerics.adaptive and change > 1.5 * limit:
-                shrink = min(shrink, max(0.1, 0.9 * limit / change))
-            if shrink == 1.0 or dt <= 1e-9:
-                break
-            dt *= shrink
-            rejected += 1
-            if phase_history:  # the extrapolation depends on Δt
-                fields, mechanics, r0, residual_sq, drive_sq = prepare(dt)
-                current[0] = fields
-                residual = self._relative(residual_sq, drive_sq)
-                ffts += 18
-        if explicit_hat is None:  # dt reached its floor while rejected
-            finite, largest, rate_sq = advance(increment, dt, mass, omega)
-            explicit_hat = fft.forward_each(2, explicit_part)
-        phase_hats = fft.empty_spectral((2,))
-        phases_finite = [True, True]
-        if phase_history:
-            # variable-step BDF2: ((1+2ω)/((1+ω)Δt) + S − DΔ) φ⁺
-            #   = ((1+ω) φ − ω²/(1+ω) φ_prev)/Δt + N(φ*, u̇⁺) + S φ*
-            weights = ((1 + omega) / dt, omega * omega / ((1 + omega) * dt),
-                       (1 + 2 * omega) / ((1 + omega) * dt))
-            previous_hats = state.previous_phase_hats
-        else:
-            # backward Euler: (1/Δt + S − DΔ) φ⁺ = φ/Δt + N(φ, δ/Δt) + S φ
-            weights = (1.0 / dt, 0.0, 1.0 / dt)
-            previous_hats = current_hats if current_hats is not None else fields.hats
-        phi_hats = current_hats if current_hats is not None else fields.hats
-
-        def updated(index, out):
-            part = slice(index, index + 1)
-            phases_finite[index] = kernels.phase_update(
-                phi_hats[part], previous_hats[part], explicit_hat[part], *weights,
-                self.stabilisation, cell.diffusion, model._kx, model._ky, fft.inverse_scale,
-                phase_hats[part], out[np.newaxis])
-
-        rho_new, psi_new = fft.inverse_each(2, updated)
-        self._check(phases_finite, finite, largest, state, dt)
-        if numerics.adaptive:
-            growth = 2.0
-            if change > 0:
-                growth = min(growth, 0.9 * limit / change)
-            if error_control and error > 0:
-                growth = min(growth, 0.9 * math.sqrt(numerics.error_tolerance / error))
-            dt_next = min(numerics.dt, dt * max(growth, 0.2))
-        else:
-            dt_next = numerics.dt
-        previous = (np.stack([state.rho, state.psi]), phi_hats) if keep_history else (None, None)
-        new_state = State(rho_new, psi_new, displacement, state.time + dt, state.step + 1,
-                          dt_next, velocity, phase_hats, displacement_hat, dt, *previous)
-        ffts += iterations * self.scheme.ffts_per_iteration + rejected * self.scheme.ffts_per_solve
-        settled = float("nan")
-        if inner_solve:
-            # ξ u̇⁺ = mass δ − ξ ω/(1+ω) v_prev = r(u⁺, φ) up to what the inner
-            # solve left, which is added (a stagnated solve must not look settled)
-            norm = math.sqrt(rate_sq) + self.scheme.last_residual_norm
-            settled = self._relative(norm * norm, drive_sq)
-        return new_state, StepInfo(dt, residual, change, rejected, iterations, ffts, error,
-                                   settled)
+    def _explicit_part(self, work: _StepWork, index: int, out):
+        """N(φ, u̇⁺) + S φ of field ``index`` (0: ρ, 1: ψ; φ extrapolated
+        with history) into ``out``; the kernel also gives max |u̇⁺·∇φ|, the
+        advective change per unit time."""
+        fields, cell = work.fields, self.model.cell
+        phi, grad, hessian = ((fields.rho, fields.grad_rho, fields.hessian_rho) if index == 0
+                              else (fields.psi, fields.grad_psi, fields.hessian_psi))
+        work.changes[index] = kernels.phase_explicit(
+            phi, grad, hessian, work.rate, cell.diffusion, cell.well_depth, self.stabilisation,
+            self.model._gradient_floor, out)
 
     @staticmethod
-    def _error_estimate(increment, state, dt):
-        """½ max|δ − (Δt/Δt_prev) δ_prev| / max|u|: the local error of a
-        backward-Euler step, ½Δt²|ü|, relative to the displacement (with a
-        floor of 10⁻³ µm so that a cell at rest does not force tiny steps)."""
-        scale = max(float(np.max(np.abs(state.displacement))), 1e-3)
-        difference = kernels.difference_max(increment, state.velocity, dt)
-        return 0.5 * difference / scale
+    def _phase_hats(work: _StepWork):
+        """rfft2 of (ρ, ψ) at the step's start."""
+        return work.current_hats if work.current_hats is not None else work.fields.hats
+
+    def _update_phases(self, work: _StepWork, trial: _Trial, dt: float):
+        """(c + S − DΔ) φ⁺ = a φ − b φ_prev + N + S φ* with the phase
+        scheme's weights; returns (ρ⁺, ψ⁺, their rfft2)."""
+        scheme, state = work.phase_scheme, work.state
+        weights = scheme.phase_weights(dt, state.previous_dt)
+        phi_hats = self._phase_hats(work)
+        previous_hats = state.previous_phase_hats if scheme.needs_previous_phases else phi_hats
+        phase_hats = self.model.fft.empty_spectral((2,))
+        update = partial(self._update_phase, work, trial.explicit_hat, weights, phi_hats,
+                         previous_hats, phase_hats)
+        rho_new, psi_new = self.model.fft.inverse_each(2, update)
+        return rho_new, psi_new, phase_hats
+
+    def _update_phase(self, work, explicit_hat, weights, phi_hats, previous_hats, phase_hats,
+                      index, out):
+        """The phase update of field ``index`` into ``phase_hats`` and the
+        scaled coefficients into ``out`` (the inverse transform's input)."""
+        model, part = self.model, slice(index, index + 1)
+        work.phases_finite[index] = kernels.phase_update(
+            phi_hats[part], previous_hats[part], explicit_hat[part], *weights,
+            self.stabilisation, model.cell.diffusion, model._kx, model._ky,
+            model.fft.inverse_scale, phase_hats[part], out[np.newaxis])
+
+    def _settled(self, work: _StepWork, trial: _Trial) -> float:
+        """The residual after the mechanics (NaN without an inner solve):
+        ξ u̇⁺ = r(u⁺, φ) up to what the inner solve left, which is added (a
+        stagnated solve must not look settled)."""
+        if not self.solver.iterative:
+            return float("nan")
+        norm = math.sqrt(trial.rate_sq) + trial.result.residual_norm
+        return self._relative(norm * norm, work.drive_sq)
 
     def _check(self, phases_finite, displacement_finite, largest_displacement, state, dt):
         for name, finite in (("rho", phases_finite[0]), ("psi", phases_finite[1]),

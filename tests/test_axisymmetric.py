@@ -92,10 +92,10 @@ def test_inner_solve_inverts_the_operator():
     _, _, _, u = _potential()
     for mass in (10.0, 0.04):
         rhs = model.apply_operator(u, model.fft.forward(u), mechanics, mass)
-        solution, iterations, _ = PreconditionedCG().solve(
+        result = PreconditionedCG().solve(
             model, mechanics, rhs, mass, Numerics(cg_tolerance=1e-7, cg_max_iterations=600))
-        assert iterations < 400
-        np.testing.assert_allclose(solution, u, atol=1e-6 * np.abs(u).max())
+        assert result.iterations < 400
+        np.testing.assert_allclose(result.increment, u, atol=1e-6 * np.abs(u).max())
 
 
 def test_inner_solve_ignores_a_guess_worse_than_none():
@@ -113,13 +113,12 @@ def test_inner_solve_ignores_a_guess_worse_than_none():
     numerics = Numerics(cg_tolerance=1e-3, cg_max_iterations=600)
     for mass in (10.0, 0.04):
         rhs = model.apply_operator(u, model.fft.forward(u), mechanics, mass)
-        _, plain, _ = PreconditionedCG().solve(model, mechanics, rhs, mass, numerics)
-        solver = PreconditionedCG()
-        solution, guessed, _ = solver.solve(model, mechanics, rhs, mass, numerics,
-                                            guess=-5.0 * u)
-        assert guessed == plain + 1
-        assert solver.last_residual_norm <= 1e-3 * np.sqrt(np.sum(rhs * rhs))
-        np.testing.assert_allclose(solution, u, atol=1e-2 * np.abs(u).max())
+        plain = PreconditionedCG().solve(model, mechanics, rhs, mass, numerics).iterations
+        guessed = PreconditionedCG().solve(model, mechanics, rhs, mass, numerics,
+                                           guess=-5.0 * u)
+        assert guessed.iterations == plain + 1
+        assert guessed.residual_norm <= 1e-3 * np.sqrt(np.sum(rhs * rhs))
+        np.testing.assert_allclose(guessed.increment, u, atol=1e-2 * np.abs(u).max())
 
 
 def test_volume_of_a_sphere():

@@ -20,10 +20,31 @@ import cases  # noqa: E402
 #: relative tolerance per case (0: bit-identical)
 TOLERANCE = {}
 
+#: Per-variable exception. ``fft_count``: the goldens hold the stepper's
+#: estimate from its step structure; since issue 17 the FFT engine counts its
+#: own transforms, and the step reports the measured count (the computed
+#: fields are unchanged). So ``fft_count`` is compared with the measured
+#: counts below instead of the goldens' estimate (given as the comment).
+MEASURED = {"fft_count": {
+    "adhered-disk-semi-implicit": 1504,  # estimate 1498
+    "adhered-disk-pcg": 5738,  # estimate 5890
+    "adhered-disk-ring": 7128,  # estimate 7292
+    "adhesion-pattern": 7126,  # estimate 7326
+    "adhesion-failure": 24586,  # estimate 25074
+    "plate-compression-plane-strain": 104026,  # estimate 106792
+    "plate-compression-axisymmetric": 75858,  # estimate 78690
+    "viscoelastic-compression": 132660,  # estimate 142356
+    "viscoelastic-relaxation": 422832,  # estimate 430536
+    "micropipette": 109590,  # estimate 111450
+    "resumed": 822,  # estimate 818
+}}
 
-def _compare(golden: xr.Dataset, now: xr.Dataset, tolerance: float):
+
+def _compare(golden: xr.Dataset, now: xr.Dataset, tolerance: float, case: str):
+    for name, counts in MEASURED.items():
+        assert int(now[name]) == counts[case], f"{name}: {int(now[name])} against {counts[case]}"
     compared = [name for name in list(golden.data_vars) + list(golden.coords)
-                if name not in cases.UNCOMPARED]
+                if name not in cases.UNCOMPARED and name not in MEASURED]
     assert sorted(set(golden.variables) - set(cases.UNCOMPARED)) == \
         sorted(set(now.variables) - set(cases.UNCOMPARED)), "the variables differ"
     for name in compared:
@@ -48,10 +69,10 @@ def _compare(golden: xr.Dataset, now: xr.Dataset, tolerance: float):
 @pytest.mark.parametrize("name", list(cases.CASES))
 def test_setup_matches_its_golden(name):
     with xr.open_dataset(cases.FOLDER / f"{name}.nc") as golden:
-        _compare(golden.load(), cases.run_case(name), TOLERANCE.get(name, 0.0))
+        _compare(golden.load(), cases.run_case(name), TOLERANCE.get(name, 0.0), name)
 
 
 def test_interrupted_and_resumed_run_matches_its_golden(tmp_path):
     with xr.open_dataset(cases.FOLDER / "resumed.nc") as golden:
         _compare(golden.load(), cases.run_resumed(tmp_path).load(),
-                 TOLERANCE.get("resumed", 0.0))
+                 TOLERANCE.get("resumed", 0.0), "resumed")
