@@ -1,4 +1,4 @@
-"""Cost of the adhered-disk set-up (MODEL.md 1a): one line of JSON.
+"""Cost of the adhered-disk set-up (``spectralcell.setups.adhered_disk``): one line of JSON.
 
     python benchmarks/adhered_disk.py --grid 512 [--scheme semi-implicit] [--dt 0.01]
         [--cg-tolerance 0.03]
@@ -14,7 +14,9 @@ Fields:
     field transformed again and again (faster: it stays in cache);
     ``inverse_fft_ms`` one inverse (irfft2, normalised, input copied) sampled
     like ``fft_ms``. Most of a step's transforms are inverses
-    (``ffts_per_step_counted_forward_inverse``).
+    (``ffts_per_step_counted_forward_inverse``: the FFT engine's count of
+    forward and inverse transforms of one more step from the final state,
+    which carries its spectra).
 ``ms_per_step``, ``fft_equivalents_per_step``
     mean wall time of a step (and ÷ fft_ms) over the run.
 ``steps_to_equilibrium``, ``seconds_to_equilibrium``, ``fft_equivalents_to_equilibrium``
@@ -58,6 +60,16 @@ def time_call(function, repeats=7, number=None):
             function()
         best = min(best, (time.perf_counter() - start) / number)
     return best
+
+
+def _step_transforms(stepper, state):
+    """[forward, inverse] transforms (the FFT engine's count) of one step
+    from ``state``."""
+    fft = stepper.model.fft
+    forward, inverse = fft.counts()
+    stepper.step(state)
+    after = fft.counts()
+    return [after[0] - forward, after[1] - inverse]
 
 
 def main(argv=None):
@@ -145,7 +157,7 @@ def main(argv=None):
         "fft_equivalents_per_step": ms_per_step / (1e3 * fft_seconds),
         "fft_equivalents_per_step_in_cache": ms_per_step / (1e3 * fft_in_cache),
         "ffts_per_step_counted": history.ffts / max(history.steps, 1),
-        "ffts_per_step_counted_forward_inverse": list(stepper.ffts_per_step_split),
+        "ffts_per_step_counted_forward_inverse": _step_transforms(stepper, state),
         "steps_to_equilibrium": steps_to_equilibrium,
         "simulated_time_to_equilibrium": float(history.time[steps_to_equilibrium - 1]),
         "seconds_to_equilibrium": seconds,
@@ -156,7 +168,7 @@ def main(argv=None):
         "final_edge_displacement": float(final),
         "rejected_steps": int(np.sum(history.rejected)),
     }
-    if stepper.scheme.ffts_per_iteration:
+    if stepper.solver.iterative:
         # one inner iteration: the difference of solves capped at 15 and 5
         # iterations (same state, a tolerance that is never met), over 10
         import dataclasses
@@ -171,20 +183,21 @@ def main(argv=None):
         def capped(n):
             numerics = dataclasses.replace(stepper.numerics, cg_tolerance=1e-300,
                                            cg_max_iterations=n)
-            return lambda: stepper.scheme.solve(model, mechanics, r0, mass, numerics)
+            return lambda: stepper.solver.solve(model, mechanics, r0, mass, numerics)
 
         # the capped solves stop at their limit by design: not worth a warning
-        solver_log = logging.getLogger("spectralcell.stepping")
+        solver_log = logging.getLogger("spectralcell.solvers")
         level = solver_log.level
         solver_log.setLevel(logging.ERROR)
         try:
             per_iteration = (time_call(capped(15), repeats=3, number=1)
                              - time_call(capped(5), repeats=3, number=1)) / 10
+            ffts_per_iteration = (capped(15)().ffts - capped(5)().ffts) / 10
         finally:
             solver_log.setLevel(level)
         result["iterations_per_step"] = float(np.mean(history.iterations))
         result["fft_equivalents_per_iteration"] = per_iteration / fft_seconds
-        result["ffts_per_iteration_counted"] = stepper.scheme.ffts_per_iteration
+        result["ffts_per_iteration_counted"] = ffts_per_iteration
     print(json.dumps(result))
 
 

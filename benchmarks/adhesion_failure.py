@@ -5,14 +5,14 @@ error-controlled adaptive steps. One line of JSON.
         [--tolerance 3e-3] [--dt-max 0.05] [--max-phase-change 0.05]
 
 Both runs contract to equilibrium, remove the right-most spot and relax to
-the new equilibrium (MODEL.md set-up 3). ``reference``: fixed dt = 10⁻³ s
+the new equilibrium (set-up 3, ``spectralcell.setups.adhesion_failure``). ``reference``: fixed dt = 10⁻³ s
 (``adaptive=0``). ``adaptive``: steps up to ``--dt-max`` controlled by the
 phase-change bound (``--max-phase-change``) and the local time-error
 estimate (``error_tolerance``).
 Reported per run: steps and wall time of the relaxation stage, the whole
 run, the fitted τ_R and plateau, and their ratios. ``small`` is the
-geometry of the tests (edge 8 µm, 64², w = 1 µm); ``reference`` that of
-MODEL.md (edge 17.5 µm, w = 0.5 µm).
+geometry of the tests (edge 8 µm, 64², w = 1 µm); ``reference`` the set-up's
+default (edge 17.5 µm, w = 0.5 µm).
 """
 
 from __future__ import annotations

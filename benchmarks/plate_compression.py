@@ -2,7 +2,7 @@
 
 Runs the same plate compression twice: with the set-up's adaptive steps
 (dt ≤ ``--dt``, local error control, its loose inner solve) and with the
-fixed reference step of MODEL.md's confinement set-ups, dt = 10⁻⁴ s (inner
+fixed reference step of the model's confinement set-ups, dt = 10⁻⁴ s (inner
 solve to the library's default 3·10⁻²). Prints JSON with the steps,
 the wall time, the FFT count and the largest relative difference of the
 plate forces at the end of the steps. The wall times are from one process,
@@ -12,7 +12,7 @@ one after the other: compare their ratio, not the seconds (shared machine).
         [--geometry axisymmetric] [--stiffness-ratio 10]
 
 ``--small`` (the default) uses the 24 µm domain of the tests (R_C = 6 µm,
-w = 0.8 µm); without it the MODEL.md cell at the given grid.
+w = 0.8 µm); without it the set-up's default cell at the given grid.
 """
 
 from __future__ import annotations
@@ -41,7 +41,7 @@ def main(argv=None):
     parser.add_argument("--stiffness-ratio", type=float, default=10.0)
     parser.add_argument("--dt", type=float, default=0.01, help="largest adaptive step, s")
     parser.add_argument("--reference-dt", type=float, default=1e-4)
-    parser.add_argument("--full", action="store_true", help="MODEL.md's cell, not the small one")
+    parser.add_argument("--full", action="store_true", help="the set-up's default cell, not the small one")
     args = parser.parse_args(argv)
     base = dict(grid=args.grid, geometry=args.geometry, stiffness_ratio=args.stiffness_ratio,
                 **({} if args.full else SMALL))

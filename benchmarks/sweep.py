@@ -4,7 +4,7 @@ dask.distributed LocalCluster of 2 worker processes. One line of JSON.
     python benchmarks/sweep.py [--points relaxation|disk-similar|disk-mixed]
                                [--grid N] [--workers 2] [--out DIR]
 
-``relaxation`` (default): MODEL.md set-up 3, the adhesion-failure
+``relaxation`` (default): set-up 3, the adhesion-failure
 relaxation at its default grid (256²) for ξ = 0.002, 0.004, 0.008, 0.016
 nN·s/µm³ — the sweep of the reference set-up, whose points cost about the
 same (the friction only rescales time). ``disk-similar``: the adhered disk
