@@ -403,3 +403,33 @@ def test_wisdom_file_is_shared_by_processes(tmp_path, monkeypatch):
     assert np.array_equal(first, second)
     monkeypatch.setenv("SPECTRALCELL_FFTW_WISDOM", "off")
     assert sfft.wisdom_path() is None
+
+
+@pytest.mark.parametrize("backend", BACKENDS)
+def test_engine_counts_its_transforms(backend):
+    """Transforms of single 2D fields: a batch of m counts m, the one-at-a-time
+    transforms count their ``count``; a failed call counts nothing."""
+    engine = FFTEngine((32, 48), backend=backend)
+    assert engine.counts() == (0, 0) and engine.transform_count == 0
+    spectrum = engine.forward(random_field((2, 3, 32, 48)))
+    assert engine.counts() == (6, 0)
+    engine.inverse(spectrum[0])
+    engine.inverse(spectrum[0, 0], overwrite_input=True, normalise=False)
+    assert engine.counts() == (6, 4)
+
+    def fill_real(i, buffer):
+        buffer[...] = i
+
+    def fill_spectral(i, buffer):
+        buffer[...] = spectrum[0, i]
+
+    engine.forward_each(3, fill_real)
+    engine.inverse_each(2, fill_spectral)
+    assert engine.counts() == (9, 6) and engine.transform_count == 15
+    with pytest.raises(ValueError):
+        engine.forward(np.zeros((31, 48)))
+    assert engine.counts() == (9, 6)
+    engine.reset_counts()
+    assert engine.counts() == (0, 0)
+    engine.forward(np.zeros((32, 48)))
+    assert engine.counts() == (1, 0)

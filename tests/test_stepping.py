@@ -88,3 +88,15 @@ def test_coupled_step_is_second_order_in_time():
         errors = [np.abs(final(n, order) - reference).max() for n in (8, 16, 32)]
         ratios = np.array(errors[:-1]) / np.array(errors[1:])
         assert np.all((ratios > low) & (ratios < high)), (order, errors, ratios)
+
+
+@pytest.mark.parametrize("scheme", ["semi-implicit", "implicit-pcg"])
+def test_step_reports_the_engines_count_of_transforms(scheme):
+    """``StepInfo.ffts`` is what the FFT engine counted during the step."""
+    run = sc.setups.adhered_disk(grid=48, domain_size=34.0, cell_radius=8.0, interface_width=1.5,
+                                 scheme=scheme, dt=1e-3)
+    stepper, state, fft = run.stepper, run.state, run.model.fft
+    for _ in range(3):
+        fft.reset_counts()
+        state, info = stepper.step(state)
+        assert info.ffts == fft.transform_count > 0
