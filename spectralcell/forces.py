@@ -1,4 +1,5 @@
-"""Force terms of MODEL.md, one small class each.
+"""Force terms of the model (docs/model.md, "The semi-implicit split" and
+"Obstacles, plates and cortical tension"), one small class each.
 
 A term contributes to F_tot = F − γ(1 − h(ρ)) u in one or both of two ways:
 
@@ -8,7 +9,8 @@ A term contributes to F_tot = F − γ(1 − h(ρ)) u in one or both of two ways
   ``(2, ny, nx)`` (nN/µm³ in plane stress).
 
 Either may return ``None``. ``fields`` is a :class:`spectralcell.model.Fields`
-(phase fields, their interpolations and gradients at the current step).
+(phase fields, their interpolations and gradients at the current step, and
+the model's geometry and grid).
 Later set-ups add terms (obstacles, tension, suction, bead adhesion) without
 touching the model.
 """
@@ -22,7 +24,8 @@ from .params import check_number
 
 
 def interface_direction(fields, saturation: float):
-    """∇h(ρ)/f(h(ρ)) with f(q) = sqrt(1 + ϵ|∇q|²) (MODEL.md), 1/µm, shape
+    """∇h(ρ)/f(h(ρ)) with f(q) = sqrt(1 + ϵ|∇q|²) (docs/model.md, "Obstacles,
+    plates and cortical tension"), 1/µm, shape
     ``(2, ny, nx)``: the inward normal of the cell weighted by its interface,
     with the saturation that keeps it bounded on steep fronts."""
     rho = fields.rho
@@ -118,8 +121,9 @@ class Suppression(ForceTerm):
     Parameters
     ----------
     suppression : float
-        γ, nN·s/µm³ in plane stress (≥ 0). MODEL.md gives it the unit of the
-        friction; it multiplies u directly, as a spring density.
+        γ, nN·s/µm³ in plane stress (≥ 0): the unit of the friction
+        (docs/model.md, "Conventions"); it multiplies u directly, as a
+        spring density.
     """
 
     name = "suppression"
@@ -145,7 +149,8 @@ class Suppression(ForceTerm):
 
 class Obstacle(ForceTerm):
     """A rigid obstacle φ_o(x) (1 inside, tanh edges) and its excluded-volume
-    force on the cell, F_excl = α ρ φ_o² ∇h(ρ)/f(h(ρ)) (MODEL.md).
+    force on the cell, F_excl = α ρ φ_o² ∇h(ρ)/f(h(ρ)) (docs/model.md,
+    "Obstacles, plates and cortical tension").
 
     ∇h(ρ) points into the cell, so where the obstacle overlaps the cell's
     edge the force pushes the cell away from it. The obstacle feels the
@@ -156,7 +161,7 @@ class Obstacle(ForceTerm):
     field : ndarray
         φ_o on the grid, in [0, 1].
     strength : float
-        α, kPa (> 0; MODEL.md: 6 kPa).
+        α, kPa (> 0; the set-ups' default: 6 kPa).
     saturation : float
         ϵ of f(q), µm² (the cell's ``saturation``).
     description : dict, optional
@@ -218,7 +223,8 @@ class Plates(Obstacle):
     half_gap : float
         Distance of each plate's face from the centre, µm (> 0).
     edge_width : float
-        Width of the tanh edge, µm (MODEL.md: w·sqrt(D_o/D_ρ)).
+        Width of the tanh edge, µm (w·sqrt(D_o/D_ρ), docs/model.md,
+        "Obstacles, plates and cortical tension").
     strength, saturation : float
         α (kPa) and ϵ (µm²) of the excluded-volume force.
     """
@@ -285,16 +291,18 @@ class Plates(Obstacle):
 
 
 class CorticalTension(ForceTerm):
-    """Cortical (surface) tension, F_st = λ_S κ_ρ ∇h(ρ)/f(h(ρ)) (MODEL.md),
-    κ_ρ = −∇·(∇ρ/|∇ρ|) the curvature of the cell's edge.
+    """Cortical (surface) tension, F_st = λ_S κ_ρ ∇h(ρ)/f(h(ρ)) (docs/model.md,
+    "Obstacles, plates and cortical tension"), κ_ρ = −∇·(∇ρ/|∇ρ|) the
+    curvature of the cell's edge.
 
     With κ|∇ρ| = n·H·n − Δρ (n = ∇ρ/|∇ρ|, H the Hessian), κ∇h(ρ) =
     h'(ρ) (n·H·n − Δρ) n: no division by a vanishing |∇ρ| away from the
     interface (|∇ρ|² is floored at ``gradient_floor``). On a disk of radius
     R, κ = 1/R and the force, along ∇h(ρ), points inwards: the Laplace
-    pressure λ_S/R compresses the cell. In axial symmetry κ is the mean
-    curvature of the surface of revolution (the Laplacian has the term
-    (1/r)∂_r ρ): 2/R on a sphere.
+    pressure λ_S/R compresses the cell. The geometry forms κ|∇ρ|
+    (:meth:`~spectralcell.geometry.Geometry.curvature`): in axial symmetry
+    κ is the mean curvature of the surface of revolution (the Laplacian has
+    the term (1/r)∂_r ρ), 2/R on a sphere.
 
     Parameters
     ----------
@@ -315,16 +323,12 @@ class CorticalTension(ForceTerm):
                                            low_open=True)
 
     def curvature(self, fields):
-        """κ_ρ|∇ρ| = n·H·n − Δρ and |∇ρ| (regularised)."""
+        """κ_ρ|∇ρ| (n·H·n − Δρ in the plane) and |∇ρ| (regularised), of
+        the fields' geometry."""
         gx, gy = fields.grad_rho
-        hxx, hyy, hxy = fields.hessian_rho
-        norm_sq = gx * gx + gy * gy + self.gradient_floor
-        curvature_gradient = (gx * gx * hxx + gy * gy * hyy + 2 * gx * gy * hxy) / norm_sq \
-            - hxx - hyy
-        if getattr(fields, "inverse_radius", None) is not None:
-            # axial symmetry: the Laplacian has (1/r)∂_r ρ, and κ the azimuthal curvature
-            curvature_gradient = curvature_gradient - fields.inverse_radius * gx
-        return curvature_gradient, np.sqrt(norm_sq)
+        curvature_gradient = fields.geometry.curvature(fields.grad_rho, fields.hessian_rho,
+                                                       self.gradient_floor, fields.grid)
+        return curvature_gradient, np.sqrt(gx * gx + gy * gy + self.gradient_floor)
 
     def force(self, fields):
         if self.tension == 0.0:
@@ -354,7 +358,9 @@ class CorticalTension(ForceTerm):
 
 
 class Suction(ForceTerm):
-    """The suction of a micropipette, F_p = ΔP p(x) ∇h(ρ)/f(h(ρ)) (MODEL.md).
+    """The suction of a micropipette, F_p = ΔP p(x) ∇h(ρ)/f(h(ρ)) (the
+    traction of the lumen's fluid on the cell's surface; f as in
+    :func:`interface_direction`).
 
     ΔP = P1 − P0 is the pressure in the lumen relative to the medium outside
     (< 0 for suction). ∇h(ρ) points into the cell, so with ΔP < 0 the force
@@ -407,7 +413,7 @@ class Suction(ForceTerm):
 
 class BeadAdhesion(ForceTerm):
     """Adhesion of the cell to a rigid bead φ_b(x): a restoring spring
-    F_adh = −K(x) u localised where the two interfaces overlap (MODEL.md),
+    F_adh = −K(x) u localised where the two interfaces overlap,
 
         K(x) = Y_b · max(−∇φ_b · ∇h(ρ), 0) ≥ 0.
 
@@ -418,7 +424,8 @@ class BeadAdhesion(ForceTerm):
     displacement (it resists motion of the contact) and the implicit
     operator (mass + K − ∇·C:∇) stays symmetric positive definite.
 
-    Units: Y_b in nN/µm² (MODEL.md's phase-field form), each gradient in
+    Units: Y_b in nN/µm² (the phase-field form of an adhesion energy per
+    area), each gradient in
     1/µm, so K is in nN/µm⁴ and K u in nN/µm³, the force density of axial
     symmetry and plane strain. Its integral ∫K dV across a flat contact of
     area A is about Y_b A times the overlap ∫(−φ_b'h') ds of the two

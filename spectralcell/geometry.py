@@ -1,20 +1,46 @@
-"""Geometries: how strain, stress divergence and volumes are formed.
+"""Geometries: how strain, stress, its divergence and volumes are formed.
 
 The plane geometries share the Cartesian spectral operators; they differ in
 the Lamé conversion (:func:`spectralcell.units.lame_coefficients`) and in the
 meaning of the moduli (thickness-integrated in plane stress). Axial symmetry
-(a mirrored (r, z) grid with 1/r terms) plugs in behind the same interface.
+(a mirrored (r, z) grid with 1/r terms, docs/model.md, "Axial symmetry: the
+mirrored grid") plugs in behind the same interface: the model and the
+diagnostics ask the geometry for the strain, the stress divergence, the
+stress trace, the strain invariants and the volume element, and never test
+which geometry they have.
+
+The spectral work goes through the numba kernels of the time step
+(:mod:`spectralcell.kernels`), so that the step and the diagnostics use one
+implementation of the strain.
 """
 
 from __future__ import annotations
 
 import numpy as np
 
-from . import operators, units
+from . import kernels, units
+
+
+def normal_curvature(grad, hessian, floor: float):
+    """n·H·n − Δφ (1/µm²) with n = ∇φ/|∇φ|, |∇φ|² regularised by ``floor``
+    (1/µm²): κ|∇φ| of the level sets of φ in the plane (docs/model.md, "The
+    semi-implicit split"). ``grad`` is ``(∂x φ, ∂y φ)``, ``hessian``
+    ``(∂xx φ, ∂yy φ, ∂xy φ)``."""
+    gx, gy = grad
+    gx2, gy2 = gx * gx, gy * gy
+    normal_second = (gx2 * hessian[0] + gy2 * hessian[1] + 2.0 * gx * gy * hessian[2]) / (
+        gx2 + gy2 + floor)
+    return normal_second - hessian[0] - hessian[1]
 
 
 class Geometry:
-    """Interface of a geometry. Components of vectors are ``(x, y)`` on the grid."""
+    """Interface of a geometry. Components of vectors are ``(x, y)`` on the grid.
+
+    The spectral methods take the model's :class:`~spectralcell.fft.FFTEngine`
+    and the :class:`~spectralcell.grid.Grid` (its wavenumbers); strains are
+    the in-plane components ``(ε_xx, ε_yy, ε_xy)`` as real ``(3, ny, nx)``
+    arrays, moduli μ(x), λ(x) and the active stress s(x) real fields.
+    """
 
     name = ""
     #: names of the two displacement components in outputs
@@ -41,6 +67,17 @@ class Geometry:
         return units.lame_coefficients(material.youngs_modulus, material.poisson_ratio,
                                        self.name, thickness)
 
+    def stress_thickness(self, thickness: float) -> float:
+        """The factor that turns a stress (kPa) into the model's stress:
+        1 here, the cell height d = ``thickness`` (µm) in plane stress, whose
+        stresses are thickness-integrated (docs/model.md, "Conventions")."""
+        return 1.0
+
+    def inverse_radius(self, grid):
+        """1/r of the grid columns (signed, 1/µm) where the geometry has a
+        radius (axial symmetry), else None."""
+        return None
+
     def volume_weight(self, grid):
         """Measure of one grid cell at every point (µm² for the plane geometries)."""
         raise NotImplementedError
@@ -48,6 +85,53 @@ class Geometry:
     def integrate(self, field, grid):
         """∫ field dΩ with the geometry's measure."""
         return float(np.sum(field * self.volume_weight(grid)))
+
+    # -- mechanics ---------------------------------------------------------
+    @staticmethod
+    def strain(fft, grid, displacement_hat):
+        """In-plane strain ``(ε_xx, ε_yy, ε_xy)`` (real, dimensionless) of the
+        displacement coefficients û (µm): ε = ½(∇u + ∇uᵀ) by spectral first
+        derivatives, 3 inverse FFTs. The one strain of the package: the time
+        step and the diagnostics both use it."""
+        kxd, kyd, scale = grid.kx_derivative_line, grid.ky_derivative_line, fft.inverse_scale
+        return fft.inverse_each(3, lambda component, out: kernels.strain_hat(
+            displacement_hat, component, kxd, kyd, scale, out))
+
+    @staticmethod
+    def _divergence(fft, grid, stress_hat):
+        """Real ∇·σ of the coefficients of ``(σ_xx, σ_yy, σ_xy)`` (2 inverse FFTs)."""
+        kxd, kyd, scale = grid.kx_derivative_line, grid.ky_derivative_line, fft.inverse_scale
+        return fft.inverse_each(2, lambda component, out: kernels.divergence_hat(
+            stress_hat, component, kxd, kyd, scale, out))
+
+    def stress_divergence(self, fft, grid, strain, shear_modulus, lame_lambda, active_stress,
+                          displacement_hat, displacement=None):
+        """∇·σ (real, stress unit per µm) of σ = 2 μ ε + (λ tr ε + s) 1 at the
+        strain ``strain`` (:meth:`strain` of ``displacement_hat``): 5 FFTs
+        (3 forward of σ, 2 inverse). ``displacement``, the real u, is not
+        needed in the plane."""
+        mu, lam = shear_modulus, lame_lambda
+        stress_hat = fft.forward_each(3, lambda component, out: kernels.stress_component(
+            strain, mu, lam, active_stress, component, out))
+        return self._divergence(fft, grid, stress_hat)
+
+    def strain_invariants(self, strain, displacement, grid):
+        """tr ε and ε:ε = Σ ε_ij² of the full strain (dimensionless)."""
+        return (strain[0] + strain[1],
+                strain[0] ** 2 + strain[1] ** 2 + 2.0 * strain[2] ** 2)
+
+    def stress_trace(self, divergence, displacement, shear_modulus, lame_lambda,
+                     active_stress, grid):
+        """tr Σ of σ = 2με + λ tr ε 1 + s 1 from ∇·u = ``divergence`` (1/1):
+        the in-plane trace σ_xx + σ_yy = 2(μ + λ) ∇·u + 2s."""
+        return 2.0 * (shear_modulus + lame_lambda) * divergence + 2.0 * active_stress
+
+    # -- phase fields ------------------------------------------------------
+    def curvature(self, grad, hessian, floor, grid):
+        """κ|∇φ| (1/µm²) of the level sets of φ, κ = −∇·(∇φ/|∇φ|) their
+        curvature (mean curvature of the surface in 3D): n·H·n − Δφ in the
+        plane (:func:`normal_curvature`; ``floor`` regularises |∇φ|², 1/µm²)."""
+        return normal_curvature(grad, hessian, floor)
 
     def __repr__(self):
         return f"{type(self).__name__}()"
@@ -57,19 +141,14 @@ class _Plane(Geometry):
     def volume_weight(self, grid):
         return grid.cell_area
 
-    def strain(self, displacement_hat, grid):
-        """Strain coefficients ``(ε_xx, ε_yy, ε_xy)``."""
-        return operators.symmetric_gradient(displacement_hat, grid)
-
-    def stress_divergence(self, stress_hat, grid):
-        """∇·σ coefficients from ``(σ_xx, σ_yy, σ_xy)`` coefficients."""
-        return operators.tensor_divergence(stress_hat, grid)
-
 
 class PlaneStress(_Plane):
     """A thin spread cell of height d: moduli and stresses are thickness-integrated."""
 
     name = "plane-stress"
+
+    def stress_thickness(self, thickness: float) -> float:
+        return thickness
 
 
 class PlaneStrain(_Plane):
@@ -89,6 +168,7 @@ class Axisymmetric(Geometry):
     (σ_rr − σ_θθ)/r and σ_rz/r, volumes 2πr dr dz (on the mirrored grid each
     point carries π|r| Δr Δz, so that a sum over the whole grid is the
     physical integral). Requires ν < 0.5. Outputs hold the half-plane r > 0.
+    See docs/model.md, "Axial symmetry: the mirrored grid".
     """
 
     name = "axisymmetric"
@@ -116,8 +196,45 @@ class Axisymmetric(Geometry):
         """Signed r of the grid columns (1D, length nx): odd in r."""
         return grid.x
 
+    def inverse_radius(self, grid):
+        return grid.inverse_x
+
     def output_columns(self, grid) -> slice:
         return slice(grid.shape[1] // 2, None)
+
+    def stress_divergence(self, fft, grid, strain, shear_modulus, lame_lambda, active_stress,
+                          displacement_hat, displacement=None):
+        """∇·σ of (σ_rr, σ_zz, σ_rz): the plane spectral divergence plus the
+        terms (σ_rr − σ_θθ)/r and σ_rz/r, with the hoop strain ε_θθ = u_r/r
+        in tr ε (the same 5 FFTs as in the plane, one more when the real u,
+        ``displacement``, is not given)."""
+        if displacement is None:
+            displacement = fft.inverse(displacement_hat)
+        stress, hoop = fft.empty_real((3,)), np.empty((2,) + grid.shape)
+        kernels.axisymmetric_stress(strain, displacement[0], grid.inverse_x, shear_modulus,
+                                    lame_lambda, active_stress, stress, hoop)
+        divergence = self._divergence(fft, grid, fft.forward(stress))
+        divergence += hoop
+        return divergence
+
+    def strain_invariants(self, strain, displacement, grid):
+        """tr ε and ε:ε with the hoop strain ε_θθ = u_r/r in both."""
+        trace, squares = super().strain_invariants(strain, displacement, grid)
+        hoop = displacement[0] * grid.inverse_x
+        return trace + hoop, squares + hoop ** 2
+
+    def stress_trace(self, divergence, displacement, shear_modulus, lame_lambda,
+                     active_stress, grid):
+        """The full trace σ_rr + σ_zz + σ_θθ = (2μ + 3λ) tr ε + 3s, with
+        tr ε = ∇·u + u_r/r."""
+        trace = divergence + displacement[0] * grid.inverse_x
+        return (2.0 * shear_modulus + 3.0 * lame_lambda) * trace + 3.0 * active_stress
+
+    def curvature(self, grad, hessian, floor, grid):
+        """κ|∇φ| with κ the mean curvature of the surface of revolution: the
+        plane n·H·n − Δφ minus the azimuthal term (1/r)∂_r φ of the 3D
+        Laplacian (2/R on a sphere)."""
+        return normal_curvature(grad, hessian, floor) - grid.inverse_x * grad[0]
 
 
 GEOMETRY_CLASSES = {cls.name: cls for cls in (PlaneStress, PlaneStrain, Axisymmetric)}

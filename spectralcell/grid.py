@@ -1,4 +1,4 @@
-"""Periodic rectangular grids and their Fourier wavenumbers."""
+"""Periodic rectangular grids, their Fourier wavenumbers and FFT engines."""
 
 from __future__ import annotations
 
@@ -7,6 +7,8 @@ from dataclasses import dataclass, field
 from functools import cached_property
 
 import numpy as np
+
+from .fft import FFTEngine
 
 
 def _check_size(name, value):
@@ -110,6 +112,12 @@ class Grid:
         xx, yy = np.meshgrid(self.x, self.y, indexing="xy")
         return xx, yy
 
+    @cached_property
+    def inverse_x(self) -> np.ndarray:
+        """1/x of the columns (1D, length nx), 1/µm: finite, the grid being
+        staggered (no point on x = 0); the 1/r of the mirrored axial grid."""
+        return 1.0 / np.ascontiguousarray(self.x, dtype=float)
+
     # -- Fourier space ------------------------------------------------------
     @cached_property
     def kx(self) -> np.ndarray:
@@ -136,6 +144,35 @@ class Grid:
         return k
 
     @cached_property
+    def kx_line(self) -> np.ndarray:
+        """:attr:`kx` as a contiguous 1D array (length nx//2+1), rad/µm: the
+        form the numba kernels take."""
+        return np.ascontiguousarray(self.kx[0])
+
+    @cached_property
+    def ky_line(self) -> np.ndarray:
+        """:attr:`ky` as a contiguous 1D array (length ny), rad/µm."""
+        return np.ascontiguousarray(self.ky[:, 0])
+
+    @cached_property
+    def kx_derivative_line(self) -> np.ndarray:
+        """:attr:`kx_derivative` as a contiguous 1D array, rad/µm."""
+        return np.ascontiguousarray(self.kx_derivative[0])
+
+    @cached_property
+    def ky_derivative_line(self) -> np.ndarray:
+        """:attr:`ky_derivative` as a contiguous 1D array, rad/µm."""
+        return np.ascontiguousarray(self.ky_derivative[:, 0])
+
+    @cached_property
+    def inverse_k_squared(self) -> np.ndarray:
+        """1/|k|² of the first-derivative wavenumbers, 0 where |k| = 0 (so
+        that the Fourier-space inverse of an elliptic operator needs no
+        branch), shape ``(ny, nx//2+1)``, µm²."""
+        k2 = self.ky_derivative_line[:, None] ** 2 + self.kx_derivative_line[None, :] ** 2
+        return np.divide(1.0, k2, out=np.zeros_like(k2), where=k2 > 0)
+
+    @cached_property
     def k_squared(self) -> np.ndarray:
         """|k|² with full wavenumbers, shape ``(ny, nx//2+1)``, rad²/µm²."""
         return self.kx ** 2 + self.ky ** 2
@@ -150,6 +187,25 @@ class Grid:
         if nx % 2 == 0:
             w[0, -1] = 1.0
         return w / (self.shape[0] * self.shape[1])
+
+    # -- transforms ---------------------------------------------------------
+    def fft_engine(self, backend: str = "auto", threads: int = 1) -> FFTEngine:
+        """The :class:`~spectralcell.fft.FFTEngine` of this grid's shape for
+        ``backend`` and ``threads``, made once per grid and reused (models
+        on one grid share it, and with it its transform counters).
+
+        Parameters
+        ----------
+        backend : {"auto", "pyfftw", "scipy"}
+            Transform library (see :mod:`spectralcell.fft`).
+        threads : int
+            Threads per transform (>= 1).
+        """
+        key = ("fft_engine", backend, threads)
+        engine = self._cache.get(key)
+        if engine is None:
+            engine = self._cache[key] = FFTEngine(self.shape, backend, threads)
+        return engine
 
     def to_dict(self) -> dict:
         """JSON-ready description."""

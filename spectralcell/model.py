@@ -1,7 +1,7 @@
 """The two-phase-field cell model: the explicit right-hand side N and the
 implicit linear operator L of the semi-implicit split.
 
-Mechanics (MODEL.md): ξ ∂t u = ∇·Σ + F_tot with
+Mechanics (docs/model.md, "The semi-implicit split"): ξ ∂t u = ∇·Σ + F_tot with
 
     Σ = [h(ρ) − h(ψ)] σ^C + h(ψ) σ^N + [h(ρ) − f h(ψ)] σ0 d 1,
     F_tot = Σ_i F_i − γ (1 − h(ρ)) u.
@@ -23,6 +23,12 @@ Phase fields, φ ∈ {ρ, ψ}:
 where D κ|∇φ| = D (n·H·n − Δφ) is the curvature compensation in its stable
 Hessian form (n = ∇φ/|∇φ|, H the Hessian) and v = ∂t u the material
 velocity. D Δφ is the implicit part L, the rest the explicit part N.
+
+The geometry (:mod:`spectralcell.geometry`) forms the strain, the stress
+divergence and the volume element; the grid holds the wavenumbers and the
+FFT engine. Diagnostics of a state (stress trace, strain energy, interface
+power) live in :mod:`spectralcell.energetics`; the methods of that name here
+delegate to it.
 """
 
 from __future__ import annotations
@@ -31,10 +37,9 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from . import kernels, operators
-from .fft import FFTEngine
+from . import kernels
 from .forces import ForceTerm, Suppression
-from .geometry import Geometry
+from .geometry import Geometry, normal_curvature
 from .grid import Grid
 from .params import Cell, Numerics
 
@@ -61,7 +66,8 @@ class Fields:
     ``hats`` is the ``(2, ny, nx//2+1)`` stack of ρ̂, ψ̂; gradients are
     ``(2, ny, nx)`` arrays (x, y components), 1/µm; the Hessians
     ``(3, ny, nx)`` arrays ``(xx, yy, xy)``, 1/µm²; ``h_rho``, ``h_psi`` the
-    interpolations h(ρ), h(ψ).
+    interpolations h(ρ), h(ψ); ``geometry`` and ``grid`` those of the model
+    (force terms ask the geometry for curvatures).
     """
 
     rho: np.ndarray
@@ -73,9 +79,8 @@ class Fields:
     hessian_psi: np.ndarray
     _h_rho: np.ndarray = None
     _h_psi: np.ndarray = None
-    #: 1/r of the grid columns in axial symmetry (signed, shape (nx,)); None
-    #: in the plane geometries
-    inverse_radius: np.ndarray | None = None
+    geometry: Geometry | None = None
+    grid: Grid | None = None
 
     @property
     def h_rho(self):
@@ -114,6 +119,8 @@ class InterfaceFields:
 
     rho: np.ndarray
     grad_rho: np.ndarray
+    geometry: Geometry | None = None
+    grid: Grid | None = None
 
 
 @dataclass
@@ -158,30 +165,23 @@ class Model:
                 raise TypeError(f"forces entry {term!r} is not a ForceTerm")
         if not any(isinstance(term, Suppression) for term in self.forces):
             self.forces.append(Suppression(cell.suppression))
-        self.fft = FFTEngine(grid.shape, numerics.fft_backend, numerics.fft_threads)
+        self.fft = grid.fft_engine(numerics.fft_backend, numerics.fft_threads)
         self.lame_cytoplasm = geometry.lame(cell.cytoplasm, cell.thickness)
         self.lame_nucleus = geometry.lame(cell.nucleus, cell.thickness)
-        self.active_stress_scale = cell.active_stress * (
-            cell.thickness if geometry.name == "plane-stress" else 1.0)
+        self.active_stress_scale = cell.active_stress * geometry.stress_thickness(cell.thickness)
         # regularisation of |∇φ| in n = ∇φ/|∇φ|, 1/µm²
         self._gradient_floor = (1e-6 / cell.interface_width) ** 2
-        # 1D wavenumbers for the kernels
-        self._kx = np.ascontiguousarray(grid.kx[0])
-        self._ky = np.ascontiguousarray(grid.ky[:, 0])
-        self._kxd = np.ascontiguousarray(grid.kx_derivative[0])
-        self._kyd = np.ascontiguousarray(grid.ky_derivative[:, 0])
+        # the grid's 1D wavenumbers, the form the kernels take
+        self._kx, self._ky = grid.kx_line, grid.ky_line
+        self._kxd, self._kyd = grid.kx_derivative_line, grid.ky_derivative_line
         # 1/|k|² of the first-derivative wavenumbers (0 where k = 0), for the
         # branch-free reference inverse
-        k2 = self._kyd[:, None] ** 2 + self._kxd[None, :] ** 2
-        self._inverse_k2 = np.divide(1.0, k2, out=np.zeros_like(k2), where=k2 > 0)
+        self._inverse_k2 = grid.inverse_k_squared
         self._zeros = np.zeros(grid.shape)
-        self.axisymmetric = bool(geometry.axisymmetric)
-        if self.axisymmetric:
-            radius = np.ascontiguousarray(geometry.radius(grid), dtype=float)
-            self._inverse_r = 1.0 / radius
-            self._abs_r = np.abs(radius)
-        else:
-            self._inverse_r = self._abs_r = None
+        # 1/r of the columns where the geometry has a radius, else None
+        self._inverse_r = geometry.inverse_radius(grid)
+        # TEMPORARY alias for stepping.py until its solvers ask the geometry
+        self.axisymmetric = geometry.axisymmetric
 
     def __repr__(self):
         forces = ", ".join(type(f).__name__ for f in self.forces)
@@ -221,15 +221,16 @@ class Model:
 
         derivatives = fft.inverse_each(10, fill)
         return Fields(rho, psi, hats, derivatives[0:2], derivatives[2:4],
-                      derivatives[4:7], derivatives[7:10], inverse_radius=self._inverse_r)
+                      derivatives[4:7], derivatives[7:10], geometry=self.geometry,
+                      grid=self.grid)
 
     def curvature_compensation(self, grad, hessian):
-        """n·H·n − Δφ = κ|∇φ| (1/µm²), n = ∇φ/|∇φ| regularised where ∇φ ≈ 0."""
-        gx, gy = grad
-        gx2, gy2 = gx * gx, gy * gy
-        normal_second = (gx2 * hessian[0] + gy2 * hessian[1] + 2.0 * gx * gy * hessian[2]) / (
-            gx2 + gy2 + self._gradient_floor)
-        return normal_second - hessian[0] - hessian[1]
+        """n·H·n − Δφ = κ|∇φ| (1/µm²), n = ∇φ/|∇φ| regularised where ∇φ ≈ 0.
+
+        The same in every geometry: in axial symmetry the 1/r terms of the
+        Laplacian and of the curvature cancel (docs/model.md, "Axial
+        symmetry: the mirrored grid")."""
+        return normal_curvature(grad, hessian, self._gradient_floor)
 
     def phase_field_explicit(self, phi, grad, hessian, velocity):
         """Explicit part N of ∂t φ, 1/s.
@@ -242,14 +243,22 @@ class Model:
                 - cell.well_depth * double_well_derivative(phi) - advection)
 
     # -- mechanics ---------------------------------------------------------
-    def mechanics(self, fields: Fields) -> Mechanics:
-        """Coefficient fields of the mechanics for the current phase fields."""
+    def coefficients(self, rho, psi):
+        """h(ρ), h(ψ), μ(x), λ(x), the active stress s(x) and a zeroed
+        stiffness field of the phase fields (one kernel pass; see
+        :class:`Mechanics` for the units)."""
         shape = self.grid.shape
         (lam_c, mu_c), (lam_n, mu_n) = self.lame_cytoplasm, self.lame_nucleus
         h_rho, h_psi, mu, lam, active, stiffness = (np.empty(shape) for _ in range(6))
-        kernels.mechanics_coefficients(fields.rho, fields.psi, lam_c, mu_c, lam_n, mu_n,
-                                       self.cell.nucleus_contraction, self.active_stress_scale,
-                                       h_rho, h_psi, mu, lam, active, stiffness)
+        kernels.mechanics_coefficients(np.ascontiguousarray(rho), np.ascontiguousarray(psi),
+                                       lam_c, mu_c, lam_n, mu_n, self.cell.nucleus_contraction,
+                                       self.active_stress_scale, h_rho, h_psi, mu, lam, active,
+                                       stiffness)
+        return h_rho, h_psi, mu, lam, active, stiffness
+
+    def mechanics(self, fields: Fields) -> Mechanics:
+        """Coefficient fields of the mechanics for the current phase fields."""
+        h_rho, h_psi, mu, lam, active, stiffness = self.coefficients(fields.rho, fields.psi)
         fields.h_rho, fields.h_psi = h_rho, h_psi
         explicit = None
         for term in self.forces:
@@ -276,30 +285,16 @@ class Model:
                           displacement=None):
         """∇·Σ(u) in real space from û (8 FFTs) and the real strain used.
 
-        In axial symmetry the real u (``displacement``) is needed too, for
-        ε_θθ = u_r/r; the divergence then has the terms (σ_rr − σ_θθ)/r and
-        σ_rz/r."""
-        fft = self.fft
-        kxd, kyd, scale = self._kxd, self._kyd, fft.inverse_scale
-        strain = fft.inverse_each(3, lambda component, out: kernels.strain_hat(
-            displacement_hat, component, kxd, kyd, scale, out))
-        mu, lam = mechanics.shear_modulus, mechanics.lame_lambda
+        The geometry forms both (:meth:`Geometry.strain`,
+        :meth:`Geometry.stress_divergence`); in axial symmetry it needs the
+        real u (``displacement``) too, for ε_θθ = u_r/r, and transforms û
+        back when it is not given."""
+        geometry, grid = self.geometry, self.grid
+        strain = geometry.strain(self.fft, grid, displacement_hat)
         active_stress = mechanics.active_stress if active else self._zeros
-        if self.axisymmetric:
-            if displacement is None:
-                displacement = fft.inverse(displacement_hat)
-            stress, hoop = fft.empty_real((3,)), np.empty((2,) + self.grid.shape)
-            kernels.axisymmetric_stress(strain, displacement[0], self._inverse_r, mu, lam,
-                                        active_stress, stress, hoop)
-            stress_hat = fft.forward(stress)
-            divergence = fft.inverse_each(2, lambda component, out: kernels.divergence_hat(
-                stress_hat, component, kxd, kyd, scale, out))
-            divergence += hoop
-            return divergence, strain
-        stress_hat = fft.forward_each(3, lambda component, out: kernels.stress_component(
-            strain, mu, lam, active_stress, component, out))
-        divergence = fft.inverse_each(2, lambda component, out: kernels.divergence_hat(
-            stress_hat, component, kxd, kyd, scale, out))
+        divergence = geometry.stress_divergence(
+            self.fft, grid, strain, mechanics.shear_modulus, mechanics.lame_lambda,
+            active_stress, displacement_hat, displacement)
         return divergence, strain
 
     def force_residual(self, displacement, displacement_hat, fields: Fields,
@@ -371,115 +366,34 @@ class Model:
             rho_hat = self.fft.forward(rho)
         gradient = np.stack([self.fft.inverse(1j * grid.kx_derivative * rho_hat),
                              self.fft.inverse(1j * grid.ky_derivative * rho_hat)])
-        return InterfaceFields(rho, gradient)
+        return InterfaceFields(rho, gradient, self.geometry, grid)
 
     # -- diagnostics on the model ------------------------------------------
+    # spectralcell.energetics holds them (it imports this module, so these
+    # one-line delegations import it when called)
     def stress_trace(self, rho, psi, displacement):
-        """tr Σ (in-plane trace, incl. the active part), nN/µm in plane stress;
-        in axial symmetry the full trace σ_rr + σ_zz + σ_θθ.
-
-        σ_xx + σ_yy = 2(μ + λ) ∇·u + 2 s for the isotropic σ = 2με + λ tr ε 1 + s 1:
-        three FFTs (û and ∇·u), cheap enough for a diagnostic of every step.
-        """
-        mu, lam, active = self._moduli(rho, psi)
-        u_hat = self.fft.forward(displacement)
-        divergence = self.fft.inverse(1j * self.grid.kx_derivative * u_hat[0]
-                                      + 1j * self.grid.ky_derivative * u_hat[1],
-                                      overwrite_input=True)
-        if self.axisymmetric:
-            # tr Σ = σ_rr + σ_zz + σ_θθ = (2μ + 3λ) tr ε + 3s, tr ε = ∇·u + u_r/r
-            trace = divergence + displacement[0] * self._inverse_r
-            return (2.0 * mu + 3.0 * lam) * trace + 3.0 * active
-        return 2.0 * (mu + lam) * divergence + 2.0 * active
-
-    def _moduli(self, rho, psi):
-        """μ(x), λ(x) and the active stress s(x) of the phase fields."""
-        shape = self.grid.shape
-        (lam_c, mu_c), (lam_n, mu_n) = self.lame_cytoplasm, self.lame_nucleus
-        h_rho, h_psi, mu, lam, active, stiffness = (np.empty(shape) for _ in range(6))
-        kernels.mechanics_coefficients(np.ascontiguousarray(rho), np.ascontiguousarray(psi),
-                                       lam_c, mu_c, lam_n, mu_n, self.cell.nucleus_contraction,
-                                       self.active_stress_scale, h_rho, h_psi, mu, lam, active,
-                                       stiffness)
-        return mu, lam, active
+        """tr Σ of a state: :func:`spectralcell.energetics.stress_trace`."""
+        from . import energetics
+        return energetics.stress_trace(self, rho, psi, displacement)
 
     def strain_energy_density(self, rho, psi, displacement, strain_energies=None):
-        """½ σ:ε of the elastic stress σ = C(ρ, ψ):ε (nN/µm in plane stress,
-        kPa = nN/µm² in plane strain and axial symmetry), on the grid.
-
-        2W = 2μ (ε_xx² + ε_yy² + 2ε_xy²) + λ (tr ε)², in axial symmetry with
-        the hoop strain ε_θθ = u_r/r in both sums. The active stress is left
-        out: it is a prescribed load, not stored energy (MODEL.md's
-        confinement set-ups have none, where ½∫Σ:ε dV is this). Outside the
-        cell the moduli vanish, and so does W. Five FFTs (none with
-        ``strain_energies``, the W_C, W_N of :meth:`strain_energy_densities`).
-        """
-        w_c, w_n = (self.strain_energy_densities(displacement) if strain_energies is None
-                    else strain_energies)
-        h_rho, h_psi = interpolation(rho), interpolation(psi)
-        return (h_rho - h_psi) * w_c + h_psi * w_n
+        """½ σ:ε: :func:`spectralcell.energetics.strain_energy_density`."""
+        from . import energetics
+        return energetics.strain_energy_density(self, rho, psi, displacement, strain_energies)
 
     def strain_energy_densities(self, displacement):
-        """The energy densities W_C(ε), W_N(ε) of the cytoplasm's and the
-        nucleus' moduli at the strain of ``displacement``, everywhere (see
-        :meth:`strain_energy_density`; five FFTs)."""
-        displacement = np.ascontiguousarray(displacement, dtype=float)
-        u_hat = self.fft.forward(displacement)
-        strain = self.fft.inverse(operators.symmetric_gradient(u_hat, self.grid),
-                                  overwrite_input=True)
-        trace = strain[0] + strain[1]
-        squares = strain[0] ** 2 + strain[1] ** 2 + 2.0 * strain[2] ** 2
-        if self.axisymmetric:
-            hoop = displacement[0] * self._inverse_r
-            trace = trace + hoop
-            squares = squares + hoop ** 2
-        return tuple(mu * squares + 0.5 * lam * trace ** 2
-                     for lam, mu in (self.lame_cytoplasm, self.lame_nucleus))
+        """W_C, W_N: :func:`spectralcell.energetics.strain_energy_densities`."""
+        from . import energetics
+        return energetics.strain_energy_densities(self, displacement)
 
     def interface_power(self, rho, psi, displacement, velocity, hats=None,
                         strain_energies=None) -> float:
-        """Rate at which the moving interfaces change the stored energy, at
-        fixed u (nN·µm/s in axial symmetry).
-
-        The stored energy 𝓔 = ∫ [(h(ρ) − h(ψ)) W_C + h(ψ) W_N + ½γ(1 −
-        h(ρ))|u|²] dV depends on the phase fields too, so along the model's
-        dynamics d𝓔/dt = −∫ξ|∂t u|² dV + P with
-
-            P = ∫ [h'(ρ) ∂t ρ (W_C − ½γ|u|²) + h'(ψ) ∂t ψ (W_N − W_C)] dV
-
-        (the first part is ∫ (∂W/∂ε : ε̇ + γ(1 − h)u·u̇) = −∫(∇·σ + F_tot)·u̇
-        after an integration by parts on the periodic grid, with no other
-        force). ∂t φ is the right-hand side of the phase-field equation at
-        the state, D n·H·n − c g'(φ) − v·∇φ (the form the stepper
-        integrates), with v = ``velocity``, the material velocity of the
-        step that made the state; P Δt then agrees with the exact change of
-        the stored energy over a step at fixed u, 𝓔(u⁺; ρ⁺, ψ⁺) − 𝓔(u⁺; ρ,
-        ψ), to 10⁻⁴ of 𝓔 over a relaxation (docs/validation.md, set-up 6).
-        The advection alone is not enough: the profiles' own relaxation
-        carries most of P after a compression. 17 FFTs; ``hats`` (ρ̂, ψ̂, as
-        :meth:`fields` takes them) and ``strain_energies`` (W_C, W_N of
-        :meth:`strain_energy_densities`) save 2 and 5 of them.
-        """
-        rho = np.ascontiguousarray(rho, dtype=float)
-        psi = np.ascontiguousarray(psi, dtype=float)
-        w_c, w_n = (self.strain_energy_densities(displacement) if strain_energies is None
-                    else strain_energies)
-        grid = self.grid
-        fields = self.fields(rho, psi, hats)
-        diffusion = self.cell.diffusion
-        rate_rho = (self.phase_field_explicit(rho, fields.grad_rho, fields.hessian_rho, velocity)
-                    + diffusion * (fields.hessian_rho[0] + fields.hessian_rho[1]))
-        rate_psi = (self.phase_field_explicit(psi, fields.grad_psi, fields.hessian_psi, velocity)
-                    + diffusion * (fields.hessian_psi[0] + fields.hessian_psi[1]))
-        u2 = displacement[0] ** 2 + displacement[1] ** 2
-        gamma = self.cell.suppression
-        density = (interpolation_derivative(rho) * rate_rho * (w_c - 0.5 * gamma * u2)
-                   + interpolation_derivative(psi) * rate_psi * (w_n - w_c))
-        return self.geometry.integrate(density, grid)
+        """P of a state: :func:`spectralcell.energetics.interface_power`."""
+        from . import energetics
+        return energetics.interface_power(self, rho, psi, displacement, velocity, hats,
+                                          strain_energies)
 
     def strain_energy(self, rho, psi, displacement, strain_energies=None) -> float:
-        """E_ε = ½∫σ:ε dV with the geometry's volume element (2πr dr dz in
-        axial symmetry): nN·µm (fJ) in axial symmetry and plane stress, nN·µm
-        per µm of length in plane strain. See :meth:`strain_energy_density`."""
-        density = self.strain_energy_density(rho, psi, displacement, strain_energies)
-        return self.geometry.integrate(density, self.grid)
+        """E_ε = ½∫σ:ε dV: :func:`spectralcell.energetics.strain_energy`."""
+        from . import energetics
+        return energetics.strain_energy(self, rho, psi, displacement, strain_energies)

@@ -41,7 +41,7 @@ def spots(grid, centers, radius, width):
 
 
 def edge_width(interface_width, diffusion, cell_diffusion):
-    """Width of a static field's edge: w·sqrt(D/D_ρ) (MODEL.md)."""
+    """Width of a static field's edge: w·sqrt(D/D_ρ) (docs/model.md, "Conventions")."""
     return interface_width * np.sqrt(diffusion / cell_diffusion)
 
 
@@ -153,9 +153,10 @@ def pipette_walls(grid, inner_radius, wall_thickness, mouth_height, top_height, 
 
 
 def pipette_lumen(grid, inner_radius, mouth_height, top_height, width):
-    """The lumen of the micropipette of :func:`pipette_walls`, p(x) of
-    MODEL.md: 1 for |r| < ``inner_radius`` and ``mouth_height`` < z <
-    ``top_height`` (µm), tanh edges of width ``width`` (µm): ½ on the
+    """The lumen of the micropipette of :func:`pipette_walls`, the p(x) of
+    the suction force (:class:`~spectralcell.forces.Suction`): 1 for
+    |r| < ``inner_radius`` and ``mouth_height`` < z < ``top_height`` (µm),
+    tanh edges of width ``width`` (µm): ½ on the
     mouth's plane and on the walls' inner face."""
     _check_pipette(grid, inner_radius, mouth_height, top_height)
     rr, zz = grid.coordinates

@@ -1,0 +1,130 @@
+"""Diagnostics of the model on a state: stress trace, strain energy and the
+power of the moving interfaces.
+
+Pure functions of a :class:`~spectralcell.model.Model` (its moduli,
+geometry, grid and FFT engine) and the state's fields; none changes the
+model. The geometry forms the strain (the one the time step uses,
+:meth:`~spectralcell.geometry.Geometry.strain`), its invariants and the
+stress trace, and gives the volume element of the integrals.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from . import operators
+from .model import interpolation, interpolation_derivative
+
+
+def moduli(model, rho, psi):
+    """μ(x), λ(x) and the active stress s(x) of the phase fields ρ, ψ (nN/µm
+    in plane stress, kPa otherwise)."""
+    _, _, mu, lam, active, _ = model.coefficients(rho, psi)
+    return mu, lam, active
+
+
+def stress_trace(model, rho, psi, displacement):
+    """tr Σ (in-plane trace, incl. the active part), nN/µm in plane stress;
+    in axial symmetry the full trace σ_rr + σ_zz + σ_θθ.
+
+    σ_xx + σ_yy = 2(μ + λ) ∇·u + 2 s for the isotropic σ = 2με + λ tr ε 1 +
+    s 1 (:meth:`~spectralcell.geometry.Geometry.stress_trace`): three FFTs
+    (û and ∇·u), cheap enough for a diagnostic of every step.
+
+    Parameters
+    ----------
+    model : Model
+    rho, psi : ndarray
+        Phase fields, ``(ny, nx)``.
+    displacement : ndarray
+        u, ``(2, ny, nx)``, µm.
+    """
+    mu, lam, active = moduli(model, rho, psi)
+    u_hat = model.fft.forward(displacement)
+    divergence = model.fft.inverse(operators.divergence(u_hat, model.grid),
+                                   overwrite_input=True)
+    return model.geometry.stress_trace(divergence, displacement, mu, lam, active, model.grid)
+
+
+def strain_energy_densities(model, displacement):
+    """The energy densities W_C(ε), W_N(ε) of the cytoplasm's and the
+    nucleus' moduli at the strain of ``displacement`` (µm, ``(2, ny, nx)``),
+    everywhere: W = μ ε:ε + ½λ (tr ε)² (see :func:`strain_energy_density`;
+    five FFTs)."""
+    displacement = np.ascontiguousarray(displacement, dtype=float)
+    geometry, grid = model.geometry, model.grid
+    strain = geometry.strain(model.fft, grid, model.fft.forward(displacement))
+    trace, squares = geometry.strain_invariants(strain, displacement, grid)
+    return tuple(mu * squares + 0.5 * lam * trace ** 2
+                 for lam, mu in (model.lame_cytoplasm, model.lame_nucleus))
+
+
+def strain_energy_density(model, rho, psi, displacement, strain_energies=None):
+    """½ σ:ε of the elastic stress σ = C(ρ, ψ):ε (nN/µm in plane stress,
+    kPa = nN/µm² in plane strain and axial symmetry), on the grid.
+
+    2W = 2μ (ε_xx² + ε_yy² + 2ε_xy²) + λ (tr ε)², in axial symmetry with
+    the hoop strain ε_θθ = u_r/r in both sums. The active stress is left
+    out: it is a prescribed load, not stored energy (the confinement
+    set-ups, docs/model.md, "Obstacles, plates and cortical tension", have
+    none, where ½∫Σ:ε dV is this). Outside the cell the moduli vanish, and
+    so does W. Five FFTs (none with ``strain_energies``, the W_C, W_N of
+    :func:`strain_energy_densities`).
+    """
+    w_c, w_n = (strain_energy_densities(model, displacement) if strain_energies is None
+                else strain_energies)
+    h_rho, h_psi = interpolation(rho), interpolation(psi)
+    return (h_rho - h_psi) * w_c + h_psi * w_n
+
+
+def interface_power(model, rho, psi, displacement, velocity, hats=None,
+                    strain_energies=None) -> float:
+    """Rate at which the moving interfaces change the stored energy, at
+    fixed u (nN·µm/s in axial symmetry).
+
+    The stored energy 𝓔 = ∫ [(h(ρ) − h(ψ)) W_C + h(ψ) W_N + ½γ(1 −
+    h(ρ))|u|²] dV depends on the phase fields too, so along the model's
+    dynamics d𝓔/dt = −∫ξ|∂t u|² dV + P with
+
+        P = ∫ [h'(ρ) ∂t ρ (W_C − ½γ|u|²) + h'(ψ) ∂t ψ (W_N − W_C)] dV
+
+    (the first part is ∫ (∂W/∂ε : ε̇ + γ(1 − h)u·u̇) = −∫(∇·σ + F_tot)·u̇
+    after an integration by parts on the periodic grid, with no other
+    force). ∂t φ is the right-hand side of the phase-field equation at
+    the state, D n·H·n − c g'(φ) − v·∇φ (the form the stepper
+    integrates), with v = ``velocity``, the material velocity of the
+    step that made the state; P Δt then agrees with the exact change of
+    the stored energy over a step at fixed u, 𝓔(u⁺; ρ⁺, ψ⁺) − 𝓔(u⁺; ρ,
+    ψ), to 10⁻⁴ of 𝓔 over a relaxation (docs/validation.md, set-up 6).
+    The advection alone is not enough: the profiles' own relaxation
+    carries most of P after a compression. 17 FFTs; ``hats`` (ρ̂, ψ̂, as
+    :meth:`~spectralcell.model.Model.fields` takes them) and
+    ``strain_energies`` (W_C, W_N of :func:`strain_energy_densities`) save
+    2 and 5 of them.
+    """
+    rho = np.ascontiguousarray(rho, dtype=float)
+    psi = np.ascontiguousarray(psi, dtype=float)
+    w_c, w_n = (strain_energy_densities(model, displacement) if strain_energies is None
+                else strain_energies)
+    fields = model.fields(rho, psi, hats)
+    rate_rho = _phase_rate(model, rho, fields.grad_rho, fields.hessian_rho, velocity)
+    rate_psi = _phase_rate(model, psi, fields.grad_psi, fields.hessian_psi, velocity)
+    u2 = displacement[0] ** 2 + displacement[1] ** 2
+    gamma = model.cell.suppression
+    density = (interpolation_derivative(rho) * rate_rho * (w_c - 0.5 * gamma * u2)
+               + interpolation_derivative(psi) * rate_psi * (w_n - w_c))
+    return model.geometry.integrate(density, model.grid)
+
+
+def _phase_rate(model, phi, grad, hessian, velocity):
+    """∂t φ = N + D Δφ, the right-hand side of the phase-field equation, 1/s."""
+    return (model.phase_field_explicit(phi, grad, hessian, velocity)
+            + model.cell.diffusion * (hessian[0] + hessian[1]))
+
+
+def strain_energy(model, rho, psi, displacement, strain_energies=None) -> float:
+    """E_ε = ½∫σ:ε dV with the geometry's volume element (2πr dr dz in
+    axial symmetry): nN·µm (fJ) in axial symmetry and plane stress, nN·µm
+    per µm of length in plane strain. See :func:`strain_energy_density`."""
+    density = strain_energy_density(model, rho, psi, displacement, strain_energies)
+    return model.geometry.integrate(density, model.grid)
