@@ -137,6 +137,44 @@ def _out_of_range(name: str, value: float, unit: str, allowed: str) -> ValueErro
     return ValueError(f"{name} = {shown} is outside the allowed range {allowed}")
 
 
+def _parameter_units(geometry: str) -> dict:
+    """Unit of each numeric parameter of :class:`AdheredDisk` in ``geometry``."""
+    length, modulus = "µm", "kPa"
+    return dict(cell_radius=length, nucleus_radius=length, cytoplasm_modulus=modulus,
+                nucleus_modulus=modulus,
+                adhesion="nN/µm³" if geometry == "plane-stress" else "nN/µm⁴",
+                active_stress=modulus, cytoplasm_poisson="", nucleus_poisson="", f="",
+                ring_radius=length, thickness=length)
+
+
+def _check_ranges(values: dict, geometry: str, adhesion_unit: str) -> None:
+    """ValueError naming the first parameter of :class:`AdheredDisk` outside
+    its allowed range (``values``: the checked real numbers)."""
+    cell_radius = values["cell_radius"]
+    if not cell_radius > 0.0:
+        raise _out_of_range("cell_radius", cell_radius, "µm", "cell_radius > 0 µm")
+    for name in ("nucleus_radius", "ring_radius"):
+        if not 0.0 <= values[name] < cell_radius:
+            raise _out_of_range(name, values[name], "µm",
+                                f"0 <= {name} < cell_radius = {cell_radius:g} µm")
+    for name in ("cytoplasm_modulus", "nucleus_modulus"):
+        if not values[name] > 0.0:
+            raise _out_of_range(name, values[name], "kPa", f"{name} > 0 kPa")
+    if not values["adhesion"] >= 0.0:
+        raise _out_of_range("adhesion", values["adhesion"], adhesion_unit,
+                            f"adhesion >= 0 {adhesion_unit}")
+    plane_stress = geometry == "plane-stress"
+    upper = "<= 0.5" if plane_stress else "< 0.5"
+    for name in ("cytoplasm_poisson", "nucleus_poisson"):
+        value = values[name]
+        if not (-1.0 < value <= 0.5 if plane_stress else -1.0 < value < 0.5):
+            raise _out_of_range(name, value, "", f"-1 < {name} {upper} ({geometry})")
+    if not 0.0 <= values["f"] <= 1.0:
+        raise _out_of_range("f", values["f"], "", "0 <= f <= 1")
+    if not values["thickness"] > 0.0:
+        raise _out_of_range("thickness", values["thickness"], "µm", "thickness > 0 µm")
+
+
 class AdheredDisk:
     r"""Equilibrium of an adhered, actively contracting disk with a nucleus.
 
@@ -275,74 +313,12 @@ class AdheredDisk:
         thickness=1.0,
         geometry="plane-stress",
     ):
-        if geometry not in _GEOMETRIES:
-            raise ValueError(
-                f"geometry = {geometry!r} is not one of " + ", ".join(repr(g) for g in _GEOMETRIES)
-            )
-        cell_radius = _check_real("cell_radius", cell_radius, "µm")
-        nucleus_radius = _check_real("nucleus_radius", nucleus_radius, "µm")
-        cytoplasm_modulus = _check_real("cytoplasm_modulus", cytoplasm_modulus, "kPa")
-        nucleus_modulus = _check_real("nucleus_modulus", nucleus_modulus, "kPa")
-        adhesion_unit = "nN/µm³" if geometry == "plane-stress" else "nN/µm⁴"
-        adhesion = _check_real("adhesion", adhesion, adhesion_unit)
-        active_stress = _check_real("active_stress", active_stress, "kPa")
-        cytoplasm_poisson = _check_real("cytoplasm_poisson", cytoplasm_poisson, "")
-        nucleus_poisson = _check_real("nucleus_poisson", nucleus_poisson, "")
-        f = _check_real("f", f, "")
-        ring_radius = _check_real("ring_radius", ring_radius, "µm")
-        thickness = _check_real("thickness", thickness, "µm")
-
-        if not cell_radius > 0.0:
-            raise _out_of_range("cell_radius", cell_radius, "µm", "cell_radius > 0 µm")
-        if not 0.0 <= nucleus_radius < cell_radius:
-            raise _out_of_range(
-                "nucleus_radius",
-                nucleus_radius,
-                "µm",
-                f"0 <= nucleus_radius < cell_radius = {cell_radius:g} µm",
-            )
-        if not 0.0 <= ring_radius < cell_radius:
-            raise _out_of_range(
-                "ring_radius",
-                ring_radius,
-                "µm",
-                f"0 <= ring_radius < cell_radius = {cell_radius:g} µm",
-            )
-        for name, value in (
-            ("cytoplasm_modulus", cytoplasm_modulus),
-            ("nucleus_modulus", nucleus_modulus),
-        ):
-            if not value > 0.0:
-                raise _out_of_range(name, value, "kPa", f"{name} > 0 kPa")
-        if not adhesion >= 0.0:
-            raise _out_of_range("adhesion", adhesion, adhesion_unit, f"adhesion >= 0 {adhesion_unit}")
-        upper = "<= 0.5" if geometry == "plane-stress" else "< 0.5"
-        for name, value in (
-            ("cytoplasm_poisson", cytoplasm_poisson),
-            ("nucleus_poisson", nucleus_poisson),
-        ):
-            ok = -1.0 < value <= 0.5 if geometry == "plane-stress" else -1.0 < value < 0.5
-            if not ok:
-                raise _out_of_range(name, value, "", f"-1 < {name} {upper} ({geometry})")
-        if not 0.0 <= f <= 1.0:
-            raise _out_of_range("f", f, "", "0 <= f <= 1")
-        if not thickness > 0.0:
-            raise _out_of_range("thickness", thickness, "µm", "thickness > 0 µm")
-
-        values = dict(
-            cell_radius=cell_radius,
-            nucleus_radius=nucleus_radius,
-            cytoplasm_modulus=cytoplasm_modulus,
-            nucleus_modulus=nucleus_modulus,
-            adhesion=adhesion,
-            active_stress=active_stress,
-            cytoplasm_poisson=cytoplasm_poisson,
-            nucleus_poisson=nucleus_poisson,
-            f=f,
-            ring_radius=ring_radius,
-            thickness=thickness,
-            geometry=geometry,
-        )
+        values = self._validated(dict(
+            cell_radius=cell_radius, nucleus_radius=nucleus_radius,
+            cytoplasm_modulus=cytoplasm_modulus, nucleus_modulus=nucleus_modulus,
+            adhesion=adhesion, active_stress=active_stress,
+            cytoplasm_poisson=cytoplasm_poisson, nucleus_poisson=nucleus_poisson, f=f,
+            ring_radius=ring_radius, thickness=thickness, geometry=geometry))
         for name, value in values.items():
             object.__setattr__(self, name, value)
 
@@ -354,6 +330,22 @@ class AdheredDisk:
     # ------------------------------------------------------------------
     def __setattr__(self, name, value):
         raise AttributeError(f"{type(self).__name__} is immutable; create a new instance instead")
+
+    @classmethod
+    def _validated(cls, given: dict) -> dict:
+        """The parameters ``given`` (name → value) as checked real numbers,
+        in the order of ``_PARAMETERS`` (the first bad one is reported)."""
+        geometry = given["geometry"]
+        if geometry not in _GEOMETRIES:
+            raise ValueError(
+                f"geometry = {geometry!r} is not one of " + ", ".join(repr(g) for g in _GEOMETRIES)
+            )
+        units = _parameter_units(geometry)
+        values = {name: _check_real(name, given[name], units[name])
+                  for name in cls._PARAMETERS if name != "geometry"}
+        _check_ranges(values, geometry, units["adhesion"])
+        values["geometry"] = geometry
+        return values
 
     def _build_regions(self) -> tuple[_Region, ...]:
         factor = self.thickness if self.geometry == "plane-stress" else 1.0

@@ -449,6 +449,11 @@ class BeadAdhesion(ForceTerm):
             raise ValueError("bead field must be finite and in [0, 1] everywhere")
         self.bead = bead
         self.adhesion = check_number("bead_adhesion", adhesion, "nN/µm²", 0.0)
+        # numpy.fft, not the model's FFT engine: ∇φ_b is made once, and the
+        # engine's inverse rounds differently (scipy normalises once by
+        # 1/(ny nx), numpy by 1/ny and 1/nx in turn; pyfftw's plans differ
+        # again): through the engine the golden micropipette run (80²,
+        # tests/test_goldens.py) ends up to 4·10⁻⁵ away in ρ
         bead_hat = np.fft.rfft2(bead)
         self.grad_bead = np.stack([np.fft.irfft2(1j * grid.kx_derivative * bead_hat, bead.shape),
                                    np.fft.irfft2(1j * grid.ky_derivative * bead_hat, bead.shape)])

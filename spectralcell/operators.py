@@ -33,7 +33,11 @@ def hessian(field_hat, grid):
 
 
 def symmetric_gradient(vector_hat, grid):
-    """Strain ε = ½(∇u + ∇uᵀ): ``(ε_xx, ε_yy, ε_xy)``."""
+    """Strain ε = ½(∇u + ∇uᵀ): ``(ε_xx, ε_yy, ε_xy)``.
+
+    The readable definition that the tests hold the kernels to; the package
+    forms strains with :meth:`spectralcell.geometry.Geometry.strain` (the
+    time step's kernels) only."""
     ikx, iky = 1j * grid.kx_derivative, 1j * grid.ky_derivative
     return np.stack([ikx * vector_hat[0], iky * vector_hat[1],
                      0.5 * (iky * vector_hat[0] + ikx * vector_hat[1])])
@@ -41,7 +45,8 @@ def symmetric_gradient(vector_hat, grid):
 
 def tensor_divergence(tensor_hat, grid):
     """∇·σ for a symmetric tensor ``(σ_xx, σ_yy, σ_xy)``:
-    ``(∂x σ_xx + ∂y σ_xy, ∂x σ_xy + ∂y σ_yy)``."""
+    ``(∂x σ_xx + ∂y σ_xy, ∂x σ_xy + ∂y σ_yy)`` (the tests' reference of
+    :meth:`spectralcell.geometry.Geometry.stress_divergence`)."""
     ikx, iky = 1j * grid.kx_derivative, 1j * grid.ky_derivative
     return np.stack([ikx * tensor_hat[0] + iky * tensor_hat[2],
                      ikx * tensor_hat[2] + iky * tensor_hat[1]])

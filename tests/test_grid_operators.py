@@ -1,4 +1,5 @@
-"""Tests of spectralcell.grid.Grid and spectralcell.operators.
+"""Tests of spectralcell.grid.Grid, spectralcell.operators and the spectral
+methods of the geometries (strain, stress divergence).
 
 Reference values are written out here: coordinates and wavenumbers from their
 definitions, derivatives from closed-form calculus of smooth periodic
@@ -14,6 +15,7 @@ from hypothesis import strategies as st
 
 from spectralcell import operators as op
 from spectralcell.fft import FFTEngine, available_backends
+from spectralcell.geometry import Axisymmetric, PlaneStrain, PlaneStress
 from spectralcell.grid import Grid
 
 NY, NX = 64, 96
@@ -292,6 +294,144 @@ def test_operators_through_fft_engine(grid, f, backend):
     assert rel_err(grad[1], f["fy"]) < SPECTRAL_TOL
     h = engine.inverse(op.hessian(engine.forward(f["f"]), grid))
     assert rel_err(h[2], f["fxy"]) < SPECTRAL_TOL
+
+
+# -- the grid's kernel wavenumbers and FFT engines -------------------------------
+def test_wavenumber_lines_and_inverse_k_squared(grid):
+    """The 1D contiguous wavenumbers the kernels take are the grid's 2D
+    ones; 1/|k|² is of the first-derivative wavenumbers, 0 where they vanish."""
+    for line, full in ((grid.kx_line, grid.kx[0]), (grid.ky_line, grid.ky[:, 0]),
+                       (grid.kx_derivative_line, grid.kx_derivative[0]),
+                       (grid.ky_derivative_line, grid.ky_derivative[:, 0])):
+        assert line.ndim == 1 and line.flags.c_contiguous
+        np.testing.assert_array_equal(line, full)
+    assert grid.kx_line is grid.kx_line  # cached
+    k2 = grid.kx_derivative ** 2 + grid.ky_derivative ** 2
+    inverse = grid.inverse_k_squared
+    assert inverse.shape == (NY, NX // 2 + 1)
+    np.testing.assert_allclose(inverse[k2 > 0] * k2[k2 > 0], 1.0, rtol=1e-14)
+    # zero exactly where both first-derivative wavenumbers vanish: k = 0 and
+    # the Nyquist entries (zeroed), (0, 0), (0, nx/2), (ny/2, 0), (ny/2, nx/2)
+    np.testing.assert_array_equal(np.argwhere(inverse == 0.0),
+                                  [[0, 0], [0, NX // 2], [NY // 2, 0], [NY // 2, NX // 2]])
+    np.testing.assert_allclose(grid.inverse_x * grid.x, 1.0, rtol=1e-15)
+
+
+def test_fft_engine_is_made_once_per_grid_backend_and_threads(grid):
+    engine = grid.fft_engine("scipy")
+    assert engine is grid.fft_engine("scipy", 1)
+    assert engine.shape == grid.shape and engine.backend == "scipy" and engine.threads == 1
+    assert grid.fft_engine("scipy", 2) is not engine
+    assert grid.fft_engine("scipy", 2).threads == 2
+    # an equal grid is another object with engines of its own; equality and
+    # hashing ignore the cache
+    twin = Grid((NY, NX), (LY, LX))
+    assert twin == grid and hash(twin) == hash(grid)
+    assert twin.fft_engine("scipy") is not engine
+    with pytest.raises(ValueError, match="backend"):
+        grid.fft_engine("numpy")
+
+
+# -- the geometries' strain and stress divergence --------------------------------
+def _displacement(f, g):
+    return np.stack([f["f"], g["f"]])
+
+
+@pytest.mark.parametrize("geometry", [PlaneStress(), PlaneStrain(), Axisymmetric()])
+def test_geometry_strain_against_closed_form(grid, f, g, geometry):
+    """ε = ½(∇u + ∇uᵀ) of u = (f, g) on the non-square grid, in-plane
+    components, the same in every geometry (the hoop strain is apart)."""
+    engine = FFTEngine(grid.shape, "scipy")
+    strain = geometry.strain(engine, grid, engine.forward(_displacement(f, g)))
+    assert strain.shape == (3,) + grid.shape
+    assert rel_err(strain[0], f["fx"]) < SPECTRAL_TOL
+    assert rel_err(strain[1], g["fy"]) < SPECTRAL_TOL
+    assert rel_err(strain[2], 0.5 * (f["fy"] + g["fx"])) < SPECTRAL_TOL
+
+
+def _varying_moduli(h):
+    """μ, λ, s and their derivatives: smooth, varying fields."""
+    mu = 1.0 + 0.2 * h["f"]
+    lam = 0.5 + 0.1 * h["f"]
+    active = 0.3 * h["f"]
+    return mu, lam, active, (0.2 * h["fx"], 0.2 * h["fy"]), (0.1 * h["fx"], 0.1 * h["fy"])
+
+
+def test_plane_stress_divergence_against_closed_form(grid, f, g):
+    """∇·(2μ ε + (λ tr ε + s) 1) with varying μ, λ, s, by the product rule."""
+    h = separable(grid, [(0.5, _sin(2, A), _sin(1, B)), (0.4, _exp_cos(A), _exp_sin(B))])
+    mu, lam, active, (mu_x, mu_y), (lam_x, lam_y) = _varying_moduli(h)
+    engine = FFTEngine(grid.shape, "scipy")
+    u_hat = engine.forward(_displacement(f, g))
+    geometry = PlaneStrain()
+    strain = geometry.strain(engine, grid, u_hat)
+    divergence = geometry.stress_divergence(engine, grid, strain, mu, lam, active, u_hat)
+    trace = f["fx"] + g["fy"]
+    shear = f["fy"] + g["fx"]
+    expected_x = (2 * mu_x * f["fx"] + 2 * mu * f["fxx"] + lam_x * trace
+                  + lam * (f["fxx"] + g["fxy"]) + 0.3 * h["fx"]
+                  + mu_y * shear + mu * (f["fyy"] + g["fxy"]))
+    expected_y = (mu_x * shear + mu * (f["fxy"] + g["fxx"]) + 2 * mu_y * g["fy"]
+                  + 2 * mu * g["fyy"] + lam_y * trace + lam * (f["fxy"] + g["fyy"])
+                  + 0.3 * h["fy"])
+    assert divergence.shape == (2,) + grid.shape
+    assert rel_err(divergence[0], expected_x) < 1e-9
+    assert rel_err(divergence[1], expected_y) < 1e-9
+    # the plane geometries agree with each other (the moduli carry the thickness)
+    np.testing.assert_array_equal(
+        PlaneStress().stress_divergence(engine, grid, strain, mu, lam, active, u_hat),
+        divergence)
+
+
+def test_axisymmetric_stress_divergence_adds_the_hoop_terms(grid, f, g):
+    """(r, z): the plane divergence of (σ_rr, σ_zz, σ_rz), with ε_θθ = u_r/r
+    in tr ε, plus (σ_rr − σ_θθ)/r and σ_rz/r, against numpy's composition
+    of the operators (the real u given or transformed back from û)."""
+    h = separable(grid, [(0.5, _cos(2, A), _sin(1, B))])
+    mu, lam, active, _, _ = _varying_moduli(h)
+    engine = FFTEngine(grid.shape, "scipy")
+    u = _displacement(f, g)
+    u_hat = engine.forward(u)
+    geometry = Axisymmetric()
+    strain = geometry.strain(engine, grid, u_hat)
+    hoop = u[0] / grid.x
+    isotropic = lam * (strain[0] + strain[1] + hoop) + active
+    stress = np.stack([2 * mu * strain[0] + isotropic, 2 * mu * strain[1] + isotropic,
+                       2 * mu * strain[2]])
+    expected = irfft(op.tensor_divergence(rfft(stress), grid), grid)
+    expected[0] += (stress[0] - (2 * mu * hoop + isotropic)) / grid.x
+    expected[1] += stress[2] / grid.x
+    for given in (u, None):
+        divergence = geometry.stress_divergence(engine, grid, strain, mu, lam, active, u_hat,
+                                                given)
+        np.testing.assert_allclose(divergence, expected, rtol=0,
+                                   atol=1e-11 * np.abs(expected).max())
+    np.testing.assert_array_equal(geometry.inverse_radius(grid), 1.0 / grid.x)
+    assert PlaneStrain().inverse_radius(grid) is None
+
+
+def test_strain_invariants_and_stress_trace_per_geometry(grid, f, g):
+    """tr ε, ε:ε and tr Σ: in-plane in the plane, with ε_θθ = u_r/r (and
+    σ_θθ in the trace) in axial symmetry."""
+    rng = np.random.default_rng(7)
+    strain = rng.standard_normal((3,) + grid.shape)
+    u = _displacement(f, g)
+    mu, lam, active = 1.0 + rng.random(grid.shape), rng.random(grid.shape), rng.random(grid.shape)
+    divergence = strain[0] + strain[1]
+    trace, squares = PlaneStrain().strain_invariants(strain, u, grid)
+    np.testing.assert_allclose(trace, divergence)
+    np.testing.assert_allclose(squares, strain[0] ** 2 + strain[1] ** 2 + 2 * strain[2] ** 2)
+    np.testing.assert_allclose(PlaneStress().stress_trace(divergence, u, mu, lam, active, grid),
+                               2 * (mu + lam) * divergence + 2 * active)
+    hoop = u[0] / grid.x
+    trace, squares = Axisymmetric().strain_invariants(strain, u, grid)
+    np.testing.assert_allclose(trace, divergence + hoop)
+    np.testing.assert_allclose(squares, strain[0] ** 2 + strain[1] ** 2 + 2 * strain[2] ** 2
+                               + hoop ** 2)
+    np.testing.assert_allclose(Axisymmetric().stress_trace(divergence, u, mu, lam, active, grid),
+                               (2 * mu + 3 * lam) * (divergence + hoop) + 3 * active)
+    assert PlaneStress().stress_thickness(2.5) == 2.5
+    assert PlaneStrain().stress_thickness(2.5) == Axisymmetric().stress_thickness(2.5) == 1.0
 
 
 # -- identities ----------------------------------------------------------------

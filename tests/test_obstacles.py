@@ -7,7 +7,7 @@ import pytest
 
 from spectralcell import shapes
 from spectralcell.forces import CorticalTension, Obstacle, Plates
-from spectralcell.geometry import PlaneStrain
+from spectralcell.geometry import Axisymmetric, PlaneStrain
 from spectralcell.grid import Grid
 from spectralcell.model import Model
 from spectralcell.params import Cell, Material, Numerics
@@ -95,6 +95,23 @@ def test_tension_curvature_is_one_over_the_radius():
     inward = -(force[0] * xx + force[1] * yy) / np.maximum(r, 1e-12)
     assert inward[interface].min() > 0  # the tension compresses
     assert np.sum(inward) * GRID.cell_area == pytest.approx(2 * math.pi * 1.5, rel=0.02)
+
+
+def test_tension_curvature_of_a_sphere_is_two_over_the_radius():
+    """In axial symmetry the geometry adds the azimuthal curvature: on the
+    sphere (the disk of the (r, z) grid) κ = 2/R at the interface, the plane
+    part n·H·n − Δρ being 1/R of it."""
+    tension = CorticalTension(1.5)
+    model = Model(GRID, _cell(), Axisymmetric(), [tension], Numerics())
+    fields = model.fields(shapes.disk(GRID, RADIUS, WIDTH), shapes.disk(GRID, 3.0, WIDTH))
+    curvature_gradient, norm = tension.curvature(fields)
+    r = shapes.radial_distance(GRID)
+    interface = np.abs(r - RADIUS) < 0.5 * WIDTH
+    np.testing.assert_allclose((curvature_gradient / norm)[interface] * r[interface], 2.0,
+                               rtol=0.03)
+    plane = PlaneStrain().curvature(fields.grad_rho, fields.hessian_rho,
+                                    tension.gradient_floor, GRID)
+    np.testing.assert_allclose((plane / norm)[interface] * r[interface], 1.0, rtol=0.03)
 
 
 def _disk_under_tension(points, width, tension=0.1, nu=0.3):
