@@ -25,15 +25,13 @@ without a traceback and exit with status 2.
 from __future__ import annotations
 
 import argparse
-import contextlib
-import json
 import logging
 import os
 import sys
-import time as _time
 from pathlib import Path
 
 from . import __version__, setups
+from .results import ResultFileError, describe, open_result
 
 
 class UsageError(Exception):
@@ -240,17 +238,7 @@ def _command_sweep(args) -> int:
         if "grid" in swept:
             raise UsageError("grid is swept (--param grid=...); do not also give --grid")
         fixed["grid"] = args.grid
-    if args.workers is not None and args.scheduler is not None:
-        raise UsageError("give --workers (a local cluster) or --scheduler (an existing "
-                         "one), not both")
-    if args.workers is not None and args.workers < 0:
-        raise UsageError(f"--workers = {args.workers} must be >= 0 (0: in this process)")
-    if args.scheduler is not None:
-        client, workers = args.scheduler, None
-    elif args.workers == 0:
-        client, workers = "sequential", None
-    else:
-        client, workers = None, args.workers
+    client, workers = _sweep_client(args)
     out = Path(args.out or f"{args.setup}-sweep")
     try:
         sweeping.plan(args.setup, swept, fixed, out)
@@ -283,6 +271,28 @@ def _command_sweep(args) -> int:
         print("\nspectralcell: interrupted; the points done are kept, the same command "
               "continues the sweep", file=sys.stderr)
         return 130
+    return _report_sweep(dataset, out, total, args)
+
+
+def _sweep_client(args):
+    """``(client, workers)`` of :func:`spectralcell.sweep` from ``--workers``
+    and ``--scheduler``."""
+    if args.workers is not None and args.scheduler is not None:
+        raise UsageError("give --workers (a local cluster) or --scheduler (an existing "
+                         "one), not both")
+    if args.workers is not None and args.workers < 0:
+        raise UsageError(f"--workers = {args.workers} must be >= 0 (0: in this process)")
+    if args.scheduler is not None:
+        return args.scheduler, None
+    if args.workers == 0:
+        return "sequential", None
+    return None, args.workers
+
+
+def _report_sweep(dataset, out, total, args) -> int:
+    """Print what a sweep did, draw its figure; 1 if a point failed."""
+    from . import sweeps as sweeping
+
     status = dataset["point_status"].values.ravel()
     print(f"wrote {out / sweeping.COMBINED_NAME}: {(status == 'done').sum()} of {total} "
           f"points done")
@@ -307,60 +317,6 @@ def _command_sweep(args) -> int:
     return 0
 
 
-@contextlib.contextmanager
-def _open_result(path):
-    """The result file ``path`` opened lazily with xarray (closed on leaving).
-
-    A run streaming to the file opens it for each append; HDF5's file lock
-    would refuse that while the file is open here (and stop the run), so the
-    file is read without taking the lock, and a read that meets a write half
-    done is tried again."""
-    path = Path(path)
-    if not path.is_file():
-        raise UsageError(f"{path}: no such file")
-    os.environ.setdefault("HDF5_USE_FILE_LOCKING", "FALSE")   # read before HDF5 loads
-    import xarray as xr
-
-    for attempt in range(3):
-        try:
-            dataset = xr.open_dataset(path)
-            break
-        except OSError as error:
-            if attempt == 2:
-                raise UsageError(f"cannot read {path}: {error}") from None
-            _time.sleep(0.3)
-        except ValueError as error:   # not a netCDF file at all
-            raise UsageError(f"cannot read {path} as a netCDF result file: {error}") from None
-    try:
-        yield _complete_records(dataset) if dataset.attrs.get("status") == "running" \
-            else dataset
-    finally:
-        dataset.close()
-
-
-#: what netCDF reads for a value not written yet (the variables have no _FillValue)
-_UNWRITTEN = 9.969209968386869e36
-
-
-def _complete_records(ds):
-    """A streamed file without its last time record or snapshot when that is
-    half written (the run appends a record's series one by one, and a
-    snapshot's fields before its time; a run killed while appending leaves
-    them so too): unwritten values read as netCDF's fill value."""
-    import numpy as np
-
-    keep = {}
-    series = [v for v in ds.variables.values() if v.dims == ("time",)]
-    if ds.sizes.get("time", 0) and series:
-        written = np.logical_and.reduce([np.asarray(v.values) != _UNWRITTEN for v in series])
-        keep["time"] = int(np.argmin(written)) if not written.all() else written.size
-    if ds.sizes.get("snapshot", 0) and "snapshot_time" in ds.variables:
-        written = np.asarray(ds["snapshot_time"].values) != _UNWRITTEN
-        keep["snapshot"] = int(np.argmin(written)) if not written.all() else written.size
-    keep = {dim: slice(0, n) for dim, n in keep.items() if n < ds.sizes[dim]}
-    return ds.isel(keep) if keep else ds
-
-
 def _command_plot(args) -> int:
     from . import plot
 
@@ -379,7 +335,7 @@ def _command_plot(args) -> int:
     if args.time is not None and not args.var:
         raise UsageError("--time needs --var NAME: the field to show at that time (e.g. "
                          "--var rho)")
-    with _open_result(source) as ds:
+    with open_result(source) as ds:
         try:
             plot.save_figure(ds, out, var=args.var, time=args.time)
         except ValueError as error:   # a variable or time it cannot draw: names the valid
@@ -392,126 +348,10 @@ def _command_plot(args) -> int:
 
 
 def _command_info(args) -> int:
-    with _open_result(args.path) as ds:
+    with open_result(args.path) as ds:
         text = describe(ds, args.path)
     print(text)
     return 0
-
-
-def _unit_text(unit) -> str:
-    return "" if unit in (None, "", "1") else f" {unit}"
-
-
-def _value_text(value) -> str:
-    if isinstance(value, float):
-        return f"{value:.6g}"
-    return str(value)
-
-
-def describe(ds, path="") -> str:
-    """A readable description of a result (or sweep) dataset: set-up, title,
-    status, geometry and grid, time range, snapshots, the set-up's parameters
-    with units, the scalar results and the variables."""
-    import numpy as np
-
-    from . import plot
-
-    lines = [str(path)] if path else []
-    setup = ds.attrs.get("setup", "")
-    sweep = plot.sweep_info(ds)
-    setup = setup or sweep.get("setup", "")
-    declared = setups.REGISTRY[setup][1] if setup in setups.REGISTRY else {}
-    status = ds.attrs.get("status", "not recorded")
-    if "point_status" in ds and "status" not in ds.attrs:   # a sweep: its points
-        states = [str(v) for v in np.asarray(ds["point_status"].values).ravel()]
-        status = f"{states.count('done')} of {len(states)} points done" + "".join(
-            f", {states.count(s)} {s}" for s in sorted(set(states) - {"done"}))
-    if status == "running" and path:
-        from .streaming import checkpoint_path
-
-        status += (" (a run is streaming to this file, or was stopped: "
-                   f"`spectralcell resume {path}` continues it)"
-                   if checkpoint_path(Path(path)).exists() else
-                   " (a run is streaming to this file, or was stopped)")
-
-    def field(name, value):
-        lines.append(f"  {name + ':':<12}{value}")
-
-    field("title", ds.attrs.get("title", ""))
-    field("set-up", (setup or "unknown") + (" (sweep)" if sweep else ""))
-    field("status", status)
-    grid_dims = [d for d in ("y", "x", "z", "r") if d in ds.dims]
-    extent = ", ".join(f"{d} {ds.sizes[d]} points {float(ds[d].min()):g} … "
-                       f"{float(ds[d].max()):g}{_unit_text(ds[d].attrs.get('units'))}"
-                       for d in grid_dims if d in ds.coords)
-    field("geometry", ds.attrs.get("geometry", "not recorded") + (f"; {extent}" if extent
-                                                                   else ""))
-    if "time" in ds.coords and ds.sizes.get("time", 0):
-        times = np.asarray(ds["time"].values, dtype=float)
-        field("time", f"{np.nanmin(times):g} … {np.nanmax(times):g} s, "
-                      f"{times.size} records")
-    elif "time" in ds.coords and ds.sizes.get("time_index", 0):  # a sweep of adaptive runs
-        times = np.asarray(ds["time"].values, dtype=float)
-        counts = np.isfinite(times).sum(axis=-1)
-        field("time", f"{np.nanmin(times):g} … {np.nanmax(times):g} s, {counts.min()} to "
-                      f"{counts.max()} records a point (on time_index: the points' times "
-                      "differ)")
-    else:
-        field("time", "no records yet" if "time" in ds.dims else "no time series")
-    count = ds.sizes.get("snapshot", 0)
-    if count and "snapshot_time" in ds.variables:
-        times = np.asarray(ds["snapshot_time"].values, dtype=float)
-        kept = [n[:-len("_snapshot")] for n in ds.data_vars if n.endswith("_snapshot")]
-        field("snapshots", f"{count}, t = {np.nanmin(times):g} … {np.nanmax(times):g} s "
-                           f"(fields {', '.join(kept)})")
-    else:
-        field("snapshots", "none")
-    field("written by", f"spectralcell {ds.attrs.get('spectralcell_version', '?')}, FFT "
-                        f"{ds.attrs.get('fft_backend', '?')}")
-    if sweep:
-        lines.append("swept parameters:")
-        for name in plot.swept_dims(ds):
-            unit = _unit_text(ds[name].attrs.get("units") or
-                              (declared[name].unit if name in declared else None))
-            values = ", ".join(_value_text(v.item()) for v in ds[name].values)
-            lines.append(f"  {name} = {values}{unit}")
-    try:
-        recorded = json.loads(ds.attrs["parameters"]).get("setup", {})
-    except (KeyError, TypeError, ValueError):
-        recorded = {}
-    if recorded:
-        lines.append("parameters of the set-up:")
-        for name, value in recorded.items():
-            unit = _unit_text(declared[name].unit) if name in declared else ""
-            lines.append(f"  {name} = {_value_text(value)}{unit}")
-    scalars = [name for name, var in ds.data_vars.items() if var.ndim == 0]
-    if scalars:
-        lines.append("results:")
-        width = max(map(len, scalars))
-        for name in scalars:
-            var = ds[name]
-            try:
-                value = f"{float(var.values):.6g}"
-            except (TypeError, ValueError):
-                value = str(var.values)
-            value += _unit_text(var.attrs.get("units"))
-            lines.append(f"  {name:<{width}} = {value:<16} {var.attrs.get('long_name', '')}"
-                         .rstrip())
-    others = [name for name, var in ds.data_vars.items() if var.ndim > 0]
-    if others:
-        lines.append("variables (name, dims, units, long name):")
-        width = max(map(len, others))
-        dims_width = max(len(", ".join(ds[n].dims)) for n in others) + 2
-        for name in others:
-            var = ds[name]
-            dims = f"({', '.join(var.dims)})"
-            lines.append(f"  {name:<{width}}  {dims:<{dims_width}}  "
-                         f"{var.attrs.get('units', ''):<9} {var.attrs.get('long_name', '')}"
-                         .rstrip())
-    for name in ("contact_fit", "kelvin_voigt_fit"):
-        if name in ds.attrs:
-            lines.append(f"{name}: {ds.attrs[name]}")
-    return "\n".join(lines)
 
 
 def _schedule_options(parser, default_note=""):
@@ -528,6 +368,8 @@ def _schedule_options(parser, default_note=""):
 
 
 def build_parser() -> argparse.ArgumentParser:
+    """The command line's parser: one sub-command per task, each with its
+    handler (``args.handler``)."""
     parser = argparse.ArgumentParser(
         prog="spectralcell",
         description="Elastic two-phase-field mechanics of cells with a nucleus "
@@ -535,6 +377,14 @@ def build_parser() -> argparse.ArgumentParser:
     parser.add_argument("--version", action="version", version=f"spectralcell {__version__}")
     parser.add_argument("-v", "--verbose", action="store_true", help="log progress details")
     commands = parser.add_subparsers(dest="command", required=True, metavar="COMMAND")
+    _add_run_commands(commands)
+    _add_file_commands(commands)
+    _add_sweep_command(commands)
+    return parser
+
+
+def _add_run_commands(commands):
+    """The ``list``, ``run`` and ``resume`` commands."""
     listing = commands.add_parser("list", help="list set-ups, or one set-up's parameters",
                                   description="List the reference set-ups, or the parameters "
                                               "(defaults, units, ranges) of one.")
@@ -567,6 +417,10 @@ def build_parser() -> argparse.ArgumentParser:
     resume.add_argument("--no-progress", action="store_true", help="no progress bar")
     _schedule_options(resume, " from now on (default: the run's)")
     resume.set_defaults(handler=_command_resume)
+
+
+def _add_file_commands(commands):
+    """The ``plot`` and ``info`` commands, which read a result file."""
     plot = commands.add_parser(
         "plot", help="draw a result file's figure, or one of its variables",
         description="Draw the standard figure of a result file (the one `run` draws; for a "
@@ -595,6 +449,10 @@ def build_parser() -> argparse.ArgumentParser:
                     "to.")
     info.add_argument("path", help="a netCDF result file")
     info.set_defaults(handler=_command_info)
+
+
+def _add_sweep_command(commands):
+    """The ``sweep`` command."""
     sweep = commands.add_parser(
         "sweep", help="run a set-up over parameter values, one combined dataset",
         description="Run a set-up at every combination of the --param values, each point "
@@ -624,7 +482,6 @@ def build_parser() -> argparse.ArgumentParser:
     sweep.add_argument("--no-png", action="store_true", help="do not draw the figure")
     sweep.add_argument("--no-progress", action="store_true", help="no progress bar")
     sweep.set_defaults(handler=_command_sweep)
-    return parser
 
 
 def main(argv=None) -> int:
@@ -635,14 +492,9 @@ def main(argv=None) -> int:
     try:
         return args.handler(args)
     except BrokenPipeError:  # `spectralcell list | head`: the reader has gone, not an error
-        import os
-
         os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())
         return 0
-    except UsageError as error:
-        print(f"spectralcell: error: {error}", file=sys.stderr)
-        return 2
-    except FileExistsError as error:
+    except (UsageError, ResultFileError, FileExistsError) as error:
         print(f"spectralcell: error: {error}", file=sys.stderr)
         return 2
 

@@ -16,6 +16,12 @@ variables' ``long_name`` and ``units`` attributes.
   of a sweep; :func:`variable_figure`: the figure of one variable
   (``spectralcell plot --var``).
 
+What a dataset holds (its fields, snapshots, recorded parameters, sweep
+description) is read by :mod:`spectralcell.results`; its functions are
+importable from here too (:func:`snapshot`, :func:`field_names`,
+:func:`sweep_info`, :func:`swept_dims`, :func:`is_sweep`,
+:func:`setup_parameters`).
+
 A set-up's own figure lives with the set-up: the function ``figure(dataset)``
 of its module in :mod:`spectralcell.setups` (found by :func:`setup_figure`
 from the dataset's ``setup`` attribute), drawn with the generic pieces of
@@ -31,10 +37,12 @@ from __future__ import annotations
 
 import importlib
 import itertools
-import json
 import textwrap
 
 import numpy as np
+
+from .results import (field_names, is_sweep, setup_parameters, snapshot, snapshot_index,
+                      sweep_info, swept_dims)
 
 #: the scalars a sweep's standard figure shows, the first present
 HEADLINE_SCALARS = ("effective_modulus", "relaxation_time", "edge_displacement_error",
@@ -64,7 +72,7 @@ def pyplot():
 _pyplot = pyplot   # the name the experiments' scripts and the tests use
 
 
-# -- labels and dataset structure -----------------------------------------------------
+# -- labels ----------------------------------------------------------------------------
 
 
 def label(variable, width=48) -> str:
@@ -76,107 +84,12 @@ def label(variable, width=48) -> str:
     return textwrap.fill(text, width) if width else text
 
 
-def setup_parameters(ds) -> dict:
-    """The parameters a result records (``{"setup": ..., "cell": ...,
-    "forces": ...}``, :func:`spectralcell.io.parameters_of`); ``{}`` for a
-    dataset that records none (made by hand)."""
-    from .io import parameters_of
-
-    try:
-        return parameters_of(ds)
-    except (TypeError, ValueError):   # not recorded (a dataset made by hand)
-        return {}
-
-
 def stress_scale(ds):
     """σ0 d of the set-up (None when σ0 = 0 or not recorded)."""
     p = setup_parameters(ds)
     sigma = p.get("setup", {}).get("active_stress")
     thickness = p.get("cell", {}).get("thickness", 1.0)
     return sigma * thickness if sigma else None
-
-
-def sweep_info(ds) -> dict:
-    """The ``sweep`` attribute of a sweep dataset (``{}`` for a single run)."""
-    info = ds.attrs.get("sweep")
-    if info is None:
-        return {}
-    if isinstance(info, str):
-        try:
-            info = json.loads(info)
-        except ValueError:
-            return {}
-    return info if isinstance(info, dict) else {}
-
-
-def swept_dims(ds) -> list[str]:
-    """The swept-parameter dimensions of a sweep dataset (named by its
-    ``sweep`` attribute, a list or a ``{name: values}`` dict), in the order
-    of the dataset's dimensions; ``[]`` for a single run."""
-    swept = set(sweep_info(ds).get("swept", []))
-    return [name for name in ds.dims if name in swept]
-
-
-def is_sweep(ds) -> bool:
-    """Whether ``ds`` is a sweep dataset (it has a ``sweep`` attribute)."""
-    return bool(sweep_info(ds))
-
-
-def field_names(ds) -> list[str]:
-    """Names of the fields on the grid: final fields on ``(y, x)`` /
-    ``(z, r)`` and those kept only as snapshots (``NAME_snapshot``)."""
-    names = [name for name, var in ds.data_vars.items()
-             if var.dims in (("y", "x"), ("z", "r"))]
-    names += [name[:-len("_snapshot")] for name, var in ds.data_vars.items()
-              if name.endswith("_snapshot") and var.dims[:1] == ("snapshot",)
-              and name[:-len("_snapshot")] not in names]
-    return names
-
-
-def snapshot_index(ds, time: float) -> int:
-    """Index of the snapshot nearest ``time`` (s).
-
-    Raises
-    ------
-    ValueError
-        If the dataset has no snapshots, or ``time`` is outside the range of
-        the snapshot times.
-    """
-    if "snapshot_time" not in ds.variables or ds.sizes.get("snapshot", 0) == 0:
-        raise ValueError("the dataset has no snapshots (a run keeps them when it streams "
-                         "to a file: `spectralcell run` or execute(out=...))")
-    times = np.asarray(ds["snapshot_time"].values, dtype=float)
-    low, high = np.nanmin(times), np.nanmax(times)
-    tolerance = 1e-9 * max(1.0, abs(high))
-    if not low - tolerance <= time <= high + tolerance:
-        raise ValueError(f"time = {time:g} s is outside the snapshots' range {low:g} … "
-                         f"{high:g} s ({times.size} snapshots)")
-    return int(np.nanargmin(np.abs(times - time)))
-
-
-def snapshot(ds, time=None):
-    """The fields of the snapshot nearest ``time`` (s; None: the last one).
-
-    Returns a dataset of the snapshot fields under their plain names (``rho``,
-    ``psi``, ``u_x``, ...) on the grid coordinates, with attributes
-    ``snapshot_time`` (s), ``snapshot_index`` and ``snapshot_count``.
-    """
-    import xarray as xr
-
-    count = ds.sizes.get("snapshot", 0)
-    index = count - 1 if time is None else snapshot_index(ds, time)
-    if index < 0:
-        snapshot_index(ds, 0.0)   # raises: no snapshots
-    fields = {name[:-len("_snapshot")]: ds[name].isel(snapshot=index, drop=True)
-              for name in ds.data_vars
-              if name.endswith("_snapshot") and ds[name].dims[:1] == ("snapshot",)}
-    out = xr.Dataset(fields)
-    for name, var in out.data_vars.items():
-        long_name = var.attrs.get("long_name", name)
-        var.attrs["long_name"] = long_name.removesuffix(", snapshot")
-    out.attrs = {"snapshot_time": float(ds["snapshot_time"].values[index]),
-                 "snapshot_index": index, "snapshot_count": count}
-    return out
 
 
 # -- the figure kinds ---------------------------------------------------------------
@@ -224,23 +137,13 @@ def field_map(ds, var="stress_trace", ax=None, scale=None, scale_label=None, cma
         with ``time``), or a ``time`` outside the snapshots' range.
     """
     plt = _pyplot()
-    source, when = ds, None
-    if time is not None or var not in ds or "rho" not in ds:
-        if time is None and f"{var}_snapshot" not in ds:
-            raise ValueError(f"no field {var!r} in the dataset; fields: "
-                             f"{', '.join(field_names(ds)) or 'none'}")
-        source = snapshot(ds, time)
-        when = source.attrs
-        if var not in source:
-            raise ValueError(f"{var!r} has no snapshots; fields with snapshots: "
-                             f"{', '.join(source.data_vars) or 'none'}")
+    source = _field_source(ds, var, time)
     if ax is None:
         _, ax = plt.subplots(figsize=(5.6, 4.4), constrained_layout=True)
     field = source[var]
     y_name, x_name = field.dims
-    values = field.values / (scale or 1.0)
     x, y = ds[x_name].values, ds[y_name].values
-    rho, psi = source["rho"].values, source["psi"].values
+    values, rho, psi = field.values / (scale or 1.0), source["rho"].values, source["psi"].values
     if x_name == "r":  # the half-plane r > 0, mirrored for the picture
         x = np.concatenate([-x[::-1], x])
         values, rho, psi = (np.concatenate([a[:, ::-1], a], axis=1)
@@ -248,13 +151,10 @@ def field_map(ds, var="stress_trace", ax=None, scale=None, scale_label=None, cma
     # a phase field runs from 0 to 1; for the others (stress, displacement)
     # 0 means something: a diverging map, white at 0
     phase = var in ("rho", "psi")
-    if limits is not None:
-        vmin, vmax = limits
-    elif phase:
-        vmin = vmax = None
-    else:
+    if limits is None and not phase:
         limit = float(np.nanmax(np.abs(values))) or 1.0
-        vmin, vmax = -limit, limit
+        limits = (-limit, limit)
+    vmin, vmax = limits if limits is not None else (None, None)
     cmap = cmap or ("viridis" if phase else "RdBu_r")
     mesh = ax.pcolormesh(x, y, values, shading="auto", cmap=cmap, vmin=vmin, vmax=vmax)
     ax.figure.colorbar(mesh, ax=ax, label=scale_label or label(field, width=40))
@@ -264,12 +164,28 @@ def field_map(ds, var="stress_trace", ax=None, scale=None, scale_label=None, cma
     ax.set_aspect("equal")
     ax.set_xlabel(label(ds[x_name]))
     ax.set_ylabel(label(ds[y_name]))
-    if when is not None:
+    if "snapshot_index" in source.attrs:
         asked = "" if time is None else f", nearest to {time:g} s"
-        ax.set_title(f"t = {when['snapshot_time']:.4g} s (snapshot "
-                     f"{when['snapshot_index'] + 1} of {when['snapshot_count']}{asked})",
-                     fontsize=10)
+        ax.set_title(f"t = {source.attrs['snapshot_time']:.4g} s (snapshot "
+                     f"{source.attrs['snapshot_index'] + 1} of "
+                     f"{source.attrs['snapshot_count']}{asked})", fontsize=10)
     return ax
+
+
+def _field_source(ds, var, time):
+    """The dataset that holds the field ``var`` to draw: ``ds`` itself (its
+    final state), or its snapshot nearest ``time`` (the last one when the
+    final fields are not there yet)."""
+    if time is None and var in ds and "rho" in ds:
+        return ds
+    if time is None and f"{var}_snapshot" not in ds:
+        raise ValueError(f"no field {var!r} in the dataset; fields: "
+                         f"{', '.join(field_names(ds)) or 'none'}")
+    source = snapshot(ds, time)
+    if var not in source:
+        raise ValueError(f"{var!r} has no snapshots; fields with snapshots: "
+                         f"{', '.join(source.data_vars) or 'none'}")
+    return source
 
 
 def time_series(ds, var, ax=None, **style):
@@ -280,8 +196,9 @@ def time_series(ds, var, ax=None, **style):
         _, ax = plt.subplots(figsize=(6, 4), constrained_layout=True)
     series = ds[var]
     if series.dims != ("time",):
+        names = [name for name, var in ds.data_vars.items() if var.dims == ("time",)]
         raise ValueError(f"{var!r} is not a time series (dims {series.dims}); time series: "
-                         f"{', '.join(_by_dims(ds, lambda d: d == ('time',)))}")
+                         f"{', '.join(names)}")
     series.plot.line(ax=ax, x="time", **style)
     ax.set_xlabel(label(ds["time"]))
     ax.set_ylabel(label(series))
@@ -341,12 +258,9 @@ def _parameter_meta(ds, name):
     return (declared.unit if unit is None else unit), declared.doc
 
 
-def _parameter_unit(ds, name):
-    return _parameter_meta(ds, name)[0]
-
-
 def _value_text(ds, name, value) -> str:
-    unit = _parameter_unit(ds, name)
+    """``name = value unit`` of a swept parameter's value (a line's label)."""
+    unit = _parameter_meta(ds, name)[0]
     text = f"{value:g}" if isinstance(value, (int, float, np.number)) else str(value)
     return f"{name} = {text}" + ("" if unit in ("", "1", None) else f" {unit}")
 
@@ -379,33 +293,7 @@ def sweep_summary(ds, var, x=None, ax=None):
         not swept parameters (a profile or time series per run).
     """
     plt = _pyplot()
-    if var not in ds.data_vars:
-        raise ValueError(f"no variable {var!r}; sweep results: "
-                         f"{', '.join(sweep_variables(ds)) or 'none'}")
-    data = ds[var]
-    if not np.issubdtype(data.dtype, np.number):
-        raise ValueError(f"{var!r} is not numeric; sweep results: "
-                         f"{', '.join(sweep_variables(ds)) or 'none'}")
-    swept = swept_dims(ds) or list(data.dims)
-    other_dims = [d for d in data.dims if d not in swept]
-    if other_dims or data.ndim == 0:
-        raise ValueError(f"{var!r} (dims {data.dims}) is not a scalar on the swept "
-                         f"parameters {swept}; sweep results: "
-                         f"{', '.join(sweep_variables(ds)) or 'none'}")
-    order = [d for d in data.dims if d in swept]
-    x = order[0] if x is None else x
-    if x not in order:
-        raise ValueError(f"x = {x!r} is not a swept parameter of {var!r}; valid: "
-                         f"{', '.join(order)}")
-    others = [d for d in order if d != x]
-    data = data.transpose(x, *others)
-    error_name = f"{var}_error"
-    errors = ds[error_name].transpose(x, *others) \
-        if error_name in ds and set(ds[error_name].dims) == set(data.dims) else None
-    if x in data.coords and np.issubdtype(data[x].dtype, np.number):
-        # the line joins the points in the order of x, not in the order swept
-        data = data.sortby(x)
-        errors = None if errors is None else errors.sortby(x)
+    data, errors, x, others = _sweep_curves(ds, var, x)
     if ax is None:
         _, ax = plt.subplots(figsize=(6, 4.2), constrained_layout=True)
     abscissa = data[x].values if x in data.coords else np.arange(data.sizes[x])
@@ -432,6 +320,37 @@ def sweep_summary(ds, var, x=None, ax=None):
     return ax
 
 
+def _sweep_curves(ds, var, x):
+    """``(data, errors, x, others)`` of :func:`sweep_summary`: ``var`` (and
+    ``VAR_error``, or None) transposed to ``(x, *others)`` and sorted by a
+    numeric ``x``; raises the ValueError that names the valid choices."""
+    results = f"sweep results: {', '.join(sweep_variables(ds)) or 'none'}"
+    if var not in ds.data_vars:
+        raise ValueError(f"no variable {var!r}; {results}")
+    data = ds[var]
+    if not np.issubdtype(data.dtype, np.number):
+        raise ValueError(f"{var!r} is not numeric; {results}")
+    swept = swept_dims(ds) or list(data.dims)
+    if [d for d in data.dims if d not in swept] or data.ndim == 0:
+        raise ValueError(f"{var!r} (dims {data.dims}) is not a scalar on the swept "
+                         f"parameters {swept}; {results}")
+    order = [d for d in data.dims if d in swept]
+    x = order[0] if x is None else x
+    if x not in order:
+        raise ValueError(f"x = {x!r} is not a swept parameter of {var!r}; valid: "
+                         f"{', '.join(order)}")
+    others = [d for d in order if d != x]
+    data = data.transpose(x, *others)
+    error_name = f"{var}_error"
+    errors = ds[error_name].transpose(x, *others) \
+        if error_name in ds and set(ds[error_name].dims) == set(data.dims) else None
+    if x in data.coords and np.issubdtype(data[x].dtype, np.number):
+        # the line joins the points in the order of x, not in the order swept
+        data = data.sortby(x)
+        errors = None if errors is None else errors.sortby(x)
+    return data, errors, x, others
+
+
 def sweep_variables(ds) -> list[str]:
     """The variables of a sweep dataset that :func:`sweep_summary` can draw
     (dims: swept parameters only)."""
@@ -439,10 +358,6 @@ def sweep_variables(ds) -> list[str]:
     return [name for name, var in ds.data_vars.items()
             if var.ndim and np.issubdtype(var.dtype, np.number)
             and (set(var.dims) <= swept if swept else True)]
-
-
-def _by_dims(ds, test) -> list[str]:
-    return [name for name, var in ds.data_vars.items() if test(var.dims)]
 
 
 # -- standard figures ---------------------------------------------------------------

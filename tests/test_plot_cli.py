@@ -17,6 +17,7 @@ import xarray as xr  # noqa: E402
 
 import spectralcell as sc  # noqa: E402
 from spectralcell import cli, fits, plot  # noqa: E402
+from spectralcell.results import open_result  # noqa: E402
 from spectralcell.streaming import Schedule  # noqa: E402
 from spectralcell.setups.adhesion_failure import relaxation_curve  # noqa: E402
 from spectralcell.setups.plate_compression import force_compression  # noqa: E402
@@ -500,7 +501,7 @@ def test_cli_reads_a_file_with_a_half_written_record(tmp_path, capsys):
     assert cli.main(["info", str(path)]) == 0
     out = capsys.readouterr().out
     assert "0.1 … 0.2 s, 2 records" in out and "snapshots:  2, t = 0 … 0.2 s" in out, out
-    with cli._open_result(path) as ds:
+    with open_result(path) as ds:
         assert ds.sizes["time"] == 2 and ds.sizes["snapshot"] == 2
         assert float(ds.cell_volume.max()) == 16.0
     assert cli.main(["plot", str(path), "--var", "psi"]) == 0
