@@ -180,8 +180,6 @@ class Model:
         self._zeros = np.zeros(grid.shape)
         # 1/r of the columns where the geometry has a radius, else None
         self._inverse_r = geometry.inverse_radius(grid)
-        # TEMPORARY alias for stepping.py until its solvers ask the geometry
-        self.axisymmetric = geometry.axisymmetric
 
     def __repr__(self):
         forces = ", ".join(type(f).__name__ for f in self.forces)
