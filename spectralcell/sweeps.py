@@ -1,9 +1,6 @@
 """Parameter sweeps: one set-up over the product of parameter values, on
-dask.distributed or in this process, combined into one labelled dataset.
-
-The module is ``spectralcell.sweeps`` (DESIGN.md names it ``sweep.py``) so
-that ``spectralcell.sweep`` can be the function: a module and a function of
-one name in one package would shadow each other.
+dask.distributed or in this process, combined into one labelled dataset
+(the module is ``sweeps`` so that ``spectralcell.sweep`` is the function).
 
 >>> import spectralcell as sc
 >>> ds = sc.sweep("adhered-disk", {"stiffness_ratio": [1, 10],
@@ -14,31 +11,18 @@ one name in one package would shadow each other.
 Each point runs the set-up with its own values and streams to its own
 netCDF file in ``out``, named after the swept values
 (``stiffness_ratio=10_nucleus_radius_ratio=0.5.nc``), with a checkpoint as
-any run. The points are independent dask tasks:
+any run; the points are independent dask tasks. A rerun of the same sweep
+skips the points done and continues the others from their checkpoints; a
+point whose worker dies twice, or whose run fails, is recorded as failed
+while the others finish; a file in ``out`` that holds another run is never
+replaced (docs/howto-sweep.md, "When things go wrong").
 
-* a rerun of the same sweep skips the points whose file holds a finished
-  run with the same parameters, and continues from its checkpoint a point
-  that was stopped or whose worker died;
-* a point whose worker dies is given to another worker, which continues it
-  from its checkpoint; if that one dies too (dask's ``allowed-failures``,
-  set to 1 on the local cluster this module starts), or the run itself
-  fails (bad numerics, a full disk), the point is recorded as failed with
-  its error while the other points finish;
-* a file in ``out`` that holds a run with other parameters is never
-  replaced: the sweep refuses to start.
-
-The combined dataset (also written to ``out/sweep.nc``) has one dimension
-per swept parameter, in the order given, with the parameter's unit on its
-coordinate (DESIGN.md, output contract). Variables whose coordinates are the
-same at every point (the final fields on the same grid, fit results,
-profiles on a fixed radius axis) keep them. A dimension whose coordinate
-differs between points (``time`` of adaptive runs, ``compression`` of
-measured plate positions, or ``x`` when ``grid`` is swept) becomes
-``<dim>_index`` (positions 0, 1, ...), padded with NaN to the longest point,
-and its coordinate a coordinate variable over the sweep dimensions and
-``<dim>_index``, so that ``ds.plate_force.sel(stiffness_ratio=10).plot(x="compression")``
-works. ``point_status`` (``done`` or ``failed``), ``point_error`` and
-``point_file`` say what happened at each point; failed points are NaN.
+The combined dataset (also ``out/sweep.nc``) has one dimension per swept
+parameter, in the order given, with the parameter's unit on its coordinate;
+a dimension whose coordinate differs between points (``time`` of adaptive
+runs, ``x`` when ``grid`` is swept) becomes ``<dim>_index``, padded with
+NaN; ``point_status``, ``point_error`` and ``point_file`` say what happened
+at each point (docs/howto-sweep.md, "What lands on disk").
 """
 
 from __future__ import annotations
@@ -346,11 +330,7 @@ def sweep(setup, parameters: Mapping[str, Sequence], *, fixed: Mapping | None = 
     out = Path(out if out is not None else f"{name}-sweep")
     _check_points(name, points)
     states = {p.path: _stored_state(p.path, p.parameters) for p in points}
-    foreign = [str(p.path) for p in points if states[p.path] == "foreign"]
-    if foreign:
-        raise FileExistsError(f"{', '.join(foreign)} hold(s) another run (other parameters, "
-                              "or not a spectralcell result); the sweep does not replace "
-                              f"results: choose another out than {out} or move them away")
+    _refuse_foreign([p for p in points if states[p.path] == "foreign"], out)
     out.mkdir(parents=True, exist_ok=True)
     fixed_record = {k: v for k, v in points[0].parameters.items() if k not in swept}
     earlier = _earlier_entries(out)
@@ -369,9 +349,6 @@ def sweep(setup, parameters: Mapping[str, Sequence], *, fixed: Mapping | None = 
                     outcome[point.path] = result
                     _write_manifest(out, name, swept, fixed_record, points, outcome)
                     bar.update(1)
-                    if result["status"] == "failed":
-                        logger.warning("sweep point %s failed: %s", point.path.name,
-                                       result["error"])
         finally:
             for thing in closing:
                 thing.close()
@@ -383,6 +360,15 @@ def sweep(setup, parameters: Mapping[str, Sequence], *, fixed: Mapping | None = 
 
     write_netcdf(dataset, out / COMBINED_NAME, overwrite=True)
     return dataset
+
+
+def _refuse_foreign(foreign, out):
+    """Refuse to start a sweep whose ``out`` holds other runs' files."""
+    if foreign:
+        raise FileExistsError(f"{', '.join(str(p.path) for p in foreign)} hold(s) another "
+                              "run (other parameters, or not a spectralcell result); the "
+                              "sweep does not replace results: choose another out than "
+                              f"{out} or move them away")
 
 
 def _check_points(name, points):
@@ -401,7 +387,15 @@ def _check_points(name, points):
 
 
 def _run_all(client, name, todo, checkpoint_every):
-    """Yield ``(point, result)`` as points finish."""
+    """Yield ``(point, result)`` as points finish (a failed point logged)."""
+    for point, result in _results(client, name, todo, checkpoint_every):
+        if result["status"] == "failed":
+            logger.warning("sweep point %s failed: %s", point.path.name, result["error"])
+        yield point, result
+
+
+def _results(client, name, todo, checkpoint_every):
+    """``(point, result)`` of each point to run, in this process or on ``client``."""
     if client is None:
         for point in todo:
             yield point, run_point(name, point.parameters, point.path, checkpoint_every)
@@ -466,15 +460,13 @@ def read_manifest(out) -> dict:
 
 # -- combining -------------------------------------------------------------------
 def _same_coordinate(datasets, dim) -> bool:
+    """Whether ``dim`` has the same size and coordinate at every point."""
     first = datasets[0]
-    for other in datasets[1:]:
-        if first.sizes.get(dim) != other.sizes.get(dim):
-            return False
-        if (dim in first.coords) != (dim in other.coords):
-            return False
-        if dim in first.coords and not np.array_equal(first[dim].values, other[dim].values):
-            return False
-    return True
+    return all(first.sizes.get(dim) == other.sizes.get(dim)
+               and (dim in first.coords) == (dim in other.coords)
+               and (dim not in first.coords
+                    or np.array_equal(first[dim].values, other[dim].values))
+               for other in datasets[1:])
 
 
 def combine(out, *, snapshots: bool = False) -> xr.Dataset:
@@ -486,6 +478,41 @@ def combine(out, *, snapshots: bool = False) -> xr.Dataset:
     manifest = read_manifest(out)
     swept = manifest["swept"]
     declared = setups.parameters(manifest["setup"])
+    loaded, rows = _load_points(out, manifest, snapshots)
+    datasets = [d for _, d in loaded]
+    prepared, ragged = _aligned(datasets)
+    stacked = xr.concat(prepared, dim="point", data_vars="all", coords="different",
+                        compat="equals", join="outer", combine_attrs="override")
+    stacked = stacked.assign_coords({p: ("point", [e["values"][p] for e, _ in loaded])
+                                     for p in swept})
+    if len(swept) == 1:
+        combined = stacked.swap_dims(point=next(iter(swept)))
+    else:
+        combined = stacked.set_index(point=list(swept)).unstack("point")
+    combined = combined.reindex({p: values for p, values in swept.items()})
+    combined = combined.transpose(*swept, ...)
+    for p in swept:
+        parameter = declared[p]
+        combined[p].attrs = {"units": parameter.unit, "long_name": parameter.doc or p}
+    _add_point_table(combined, swept, rows)
+    first = datasets[0].attrs
+    combined.attrs = {key: first[key] for key in ("Conventions", "setup", "spectralcell_version",
+                                                  "fft_backend", "geometry") if key in first}
+    combined.attrs["title"] = f"sweep of {manifest['setup']} over {', '.join(swept)}"
+    combined.attrs["sweep"] = json.dumps({"setup": manifest["setup"], "swept": swept,
+                                          "fixed": manifest["fixed"]})
+    record = json.loads(first["parameters"])
+    record["setup"] = {**record["setup"], **{p: list(v) for p, v in swept.items()}}
+    combined.attrs["parameters"] = json.dumps(record, sort_keys=True)
+    if ragged:
+        combined.attrs["ragged_dimensions"] = ", ".join(ragged)
+    return combined
+
+
+def _load_points(out, manifest, snapshots):
+    """``(loaded, rows)``: ``[(entry, dataset)]`` of the points done and
+    readable (without snapshots unless asked), and ``[(entry, status,
+    error)]`` of every point; raises ValueError when none is done."""
     loaded, rows = [], []
     for entry in manifest["points"]:
         path = out / entry["file"]
@@ -509,7 +536,14 @@ def combine(out, *, snapshots: bool = False) -> xr.Dataset:
         errors = sorted({e for _, _, e in rows if e})
         raise ValueError(f"no point of the sweep in {out} is done yet: nothing to combine "
                          f"({'; '.join(errors) or 'all pending'})")
-    datasets = [d for _, d in loaded]
+    return loaded, rows
+
+
+def _aligned(datasets):
+    """``(prepared, ragged)``: the points' datasets ready to stack, each
+    dimension whose coordinate differs between points (``ragged``) renamed
+    ``<dim>_index`` and padded with NaN to the longest, the variables some
+    points lack (other options) added as NaN, attributes dropped."""
     dims = sorted(set().union(*(d.dims for d in datasets)))
     ragged = [dim for dim in dims if not _same_coordinate(datasets, dim)]
     prepared = []
@@ -526,7 +560,7 @@ def combine(out, *, snapshots: bool = False) -> xr.Dataset:
     prepared = [d.pad({dim: (0, size - d.sizes[dim]) for dim, size in sizes.items()
                        if dim in d.dims}) for d in prepared]
     names = set().union(*(d.data_vars for d in prepared))
-    for i, dataset in enumerate(prepared):  # variables some points lack (other options)
+    for i, dataset in enumerate(prepared):
         missing = names - set(dataset.data_vars)
         if missing:
             template = next(d for d in prepared if not missing - set(d.data_vars))
@@ -534,19 +568,11 @@ def combine(out, *, snapshots: bool = False) -> xr.Dataset:
                                           for v in missing})
     for dataset in prepared:
         dataset.attrs = {}
-    stacked = xr.concat(prepared, dim="point", data_vars="all", coords="different",
-                        compat="equals", join="outer", combine_attrs="override")
-    stacked = stacked.assign_coords({p: ("point", [e["values"][p] for e, _ in loaded])
-                                     for p in swept})
-    if len(swept) == 1:
-        combined = stacked.swap_dims(point=next(iter(swept)))
-    else:
-        combined = stacked.set_index(point=list(swept)).unstack("point")
-    combined = combined.reindex({p: values for p, values in swept.items()})
-    combined = combined.transpose(*swept, ...)
-    for p in swept:
-        parameter = declared[p]
-        combined[p].attrs = {"units": parameter.unit, "long_name": parameter.doc or p}
+    return prepared, ragged
+
+
+def _add_point_table(combined, swept, rows):
+    """``point_status``, ``point_error`` and ``point_file`` on the swept dimensions."""
     shape = tuple(len(v) for v in swept.values())
     status = np.full(shape, "pending", dtype=object)
     errors = np.full(shape, "", dtype=object)
@@ -558,18 +584,6 @@ def combine(out, *, snapshots: bool = False) -> xr.Dataset:
     combined["point_status"] = (dims, status.astype(str), {"long_name": "done, failed or pending"})
     combined["point_error"] = (dims, errors.astype(str), {"long_name": "error of a failed point"})
     combined["point_file"] = (dims, files.astype(str), {"long_name": "result file of the point"})
-    first = datasets[0].attrs
-    combined.attrs = {key: first[key] for key in ("Conventions", "setup", "spectralcell_version",
-                                                  "fft_backend", "geometry") if key in first}
-    combined.attrs["title"] = f"sweep of {manifest['setup']} over {', '.join(swept)}"
-    combined.attrs["sweep"] = json.dumps({"setup": manifest["setup"], "swept": swept,
-                                          "fixed": manifest["fixed"]})
-    record = json.loads(first["parameters"])
-    record["setup"] = {**record["setup"], **{p: list(v) for p, v in swept.items()}}
-    combined.attrs["parameters"] = json.dumps(record, sort_keys=True)
-    if ragged:
-        combined.attrs["ragged_dimensions"] = ", ".join(ragged)
-    return combined
 
 
 def point_parameters(dataset: xr.Dataset, **values) -> dict:
