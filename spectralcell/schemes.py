@@ -57,8 +57,8 @@ class MechanicsCoefficients:
     Attributes
     ----------
     mass : float
-        Mass term m of the increment's system (nN·s/µm³ per s in the units
-        of the friction ξ divided by a time; ξ/Δt for backward Euler).
+        Mass term m of the increment's system, the friction's unit per
+        second (ξ/Δt for backward Euler).
     velocity_weight : float
         Weight of ξ v_prev on the right-hand side, in the friction's units
         (ξ ω/(1+ω) for BDF2; 0 for backward Euler, which does not read it).
@@ -87,8 +87,9 @@ class TimeScheme:
     needs_previous_phases = False
 
     def mechanics(self, friction: float, dt: float, dt_prev: float) -> MechanicsCoefficients:
-        """Coefficients of the increment's system for friction ξ (nN·s/µm³),
-        step ``dt`` and previous step ``dt_prev`` (s)."""
+        """Coefficients of the increment's system for friction ξ (in the
+        geometry's ``spectralcell.units.friction_unit``), step ``dt`` and
+        previous step ``dt_prev`` (s)."""
         raise NotImplementedError
 
     def phase_weights(self, dt: float, dt_prev: float) -> tuple:

@@ -1,4 +1,12 @@
-"""Semi-implicit time stepping, the equilibrium test and the integrate() loop.
+"""Semi-implicit time stepping and the equilibrium test.
+
+The step is a template of named sub-steps (:meth:`Stepper.step`); what it
+delegates lives elsewhere: the time schemes and their coefficients in
+:mod:`spectralcell.schemes`, the mechanics solves in
+:mod:`spectralcell.solvers`, the step sizes, error control and retries in
+:mod:`spectralcell.control`, the integrate() loop in
+:mod:`spectralcell.integration`. docs/model.md, "The semi-implicit split",
+"Time order" and "Adaptive step", state the equations.
 
 One step from t to t + Δt (backward Euler; BDF2 below):
 
@@ -47,7 +55,7 @@ fields, max |δ·∇φ|, is at most 1.5 × ``max_phase_change``; otherwise it is
 retried shorter (the phase-field derivatives and the mechanics coefficients
 are reused, or made again where φ* depends on Δt). The next step grows by
 at most 2× towards ``Numerics.dt``. With this, runs at Δt = 10⁻³ s and
-10⁻² s follow the same path.
+10⁻² s follow the same path (:class:`~spectralcell.control.StepController`).
 
 The equilibrium residual is ‖ρ r₀‖₂ / ‖ρ b‖₂ with b the driving force
 density (active stress and explicit forces): the force imbalance in the
@@ -154,6 +162,8 @@ class StepInfo:
     #: makes ξ u̇⁺); NaN where the scheme does not give it (the
     #: constant-reference scheme, whose u̇ is damped by its reference)
     settled_residual: float = float("nan")
+    #: inner solves of this step (its trials) that stagnated
+    stagnations: int = 0
 
 
 class NonFiniteError(FloatingPointError):
@@ -191,6 +201,7 @@ class _StepWork:
     residual: float = float("nan")
     floor: float = 0.0
     iterations: int = 0
+    stagnations: int = 0
     #: max |u̇⁺·∇φ| of ρ and ψ from the explicit phase-field terms
     changes: list = dataclasses.field(default_factory=lambda: [0.0, 0.0])
     phases_finite: list = dataclasses.field(default_factory=lambda: [True, True])
@@ -232,19 +243,33 @@ class Stepper:
     """
 
     def __init__(self, model: Model, numerics: Numerics):
-        self.model, self.numerics = model, numerics
-        solver_class = SOLVERS[numerics.scheme]
-        if solver_class.explicit and not model.geometry.explicit_mechanics:
-            raise ValueError(f"scheme = {numerics.scheme!r} is not available in the "
-                             f"{model.geometry.name} geometry (in axial symmetry its 1/r terms "
-                             "would be explicit and limit dt near the axis); use "
-                             "scheme = 'implicit-pcg'")
-        self.solver = solver_class()
+        self.model = model
+        self.solver = None
         self.start_scheme = schemes.scheme_for_order(1)
+        self.controller = StepController(model, numerics)
+        self.numerics = numerics
+        self.stabilisation = 2.0 * model.cell.well_depth
+
+    @property
+    def numerics(self) -> Numerics:
+        """The numerical parameters; assigning new ones (a stage that
+        tightens the inner solve) reconfigures the solver, the time scheme
+        and the controller."""
+        return self._numerics
+
+    @numerics.setter
+    def numerics(self, numerics: Numerics):
+        solver_class = SOLVERS[numerics.scheme]
+        if solver_class.explicit and not self.model.geometry.explicit_mechanics:
+            raise ValueError(f"scheme = {numerics.scheme!r} is not available in the "
+                             f"{self.model.geometry.name} geometry (in axial symmetry its 1/r "
+                             "terms would be explicit and limit dt near the axis); use "
+                             "scheme = 'implicit-pcg'")
+        if not isinstance(self.solver, solver_class):
+            self.solver = solver_class()
         self.time_scheme = (schemes.scheme_for_order(numerics.time_order)
                             if self.solver.iterative else self.start_scheme)
-        self.controller = StepController(model, numerics)
-        self.stabilisation = 2.0 * model.cell.well_depth
+        self._numerics = self.controller.numerics = numerics
 
     @property
     def scheme(self) -> MechanicsSolver:
@@ -313,7 +338,7 @@ class Stepper:
                           *previous)
         return new_state, StepInfo(dt, work.residual, trial.change, rejected, work.iterations,
                                    fft.transform_count - counted, trial.error,
-                                   self._settled(work, trial))
+                                   self._settled(work, trial), work.stagnations)
 
     def _begin(self, state, history_known) -> _StepWork:
         """The schemes of this step, the start spectra and the buffers.
@@ -379,6 +404,7 @@ class Stepper:
         result = self.solver.solve(self.model, work.mechanics, rhs, coefficients.mass, numerics,
                                    work.floor, guess, base_hat=work.u_hat)
         work.iterations += result.iterations
+        work.stagnations += result.stagnated
         error, shrink = float("nan"), 1.0
         if work.error_control:
             error, shrink = self.controller.error_shrink(result.increment, state, dt)
