@@ -159,3 +159,56 @@ def test_forces_validate():
         Suppression(float("nan"))
     with pytest.raises(TypeError):
         Model(Grid.square(32, 32.0), Cell(), PlaneStress(), ["not a force"], Numerics())
+
+
+def test_model_takes_wavenumbers_and_engine_from_the_grid():
+    """The kernels' wavenumbers, 1/|k|² and the FFT engine are the grid's
+    (one engine per grid, backend and threads); 1/r only where the geometry
+    has a radius; the moduli carry the thickness in plane stress only."""
+    from spectralcell.geometry import Axisymmetric
+
+    grid = Grid((48, 64), (24.0, 32.0))
+    numerics = Numerics(fft_backend="scipy")
+    material = Material(1.0, 0.3)
+    cell = Cell(cytoplasm=material, nucleus=material, thickness=2.0, active_stress=1.5)
+    model = Model(grid, cell, PlaneStress(), (), numerics)
+    assert model.fft is grid.fft_engine("scipy", numerics.fft_threads)
+    assert model._kx is grid.kx_line and model._ky is grid.ky_line
+    assert model._kxd is grid.kx_derivative_line and model._kyd is grid.ky_derivative_line
+    assert model._inverse_k2 is grid.inverse_k_squared and model._inverse_r is None
+    assert model.active_stress_scale == 1.5 * 2.0
+    assert Model(grid, cell, PlaneStrain(), (), numerics).active_stress_scale == 1.5
+    # a second model on the grid shares the engine
+    assert Model(grid, cell, PlaneStrain(), (), numerics).fft is model.fft
+    axial = Model(grid, cell, Axisymmetric(), (), numerics)
+    np.testing.assert_array_equal(axial._inverse_r, 1.0 / grid.x)
+
+
+def test_model_diagnostics_delegate_to_energetics():
+    """Model.stress_trace, strain_energy(_density, _densities) and
+    interface_power are spectralcell.energetics' functions of the model."""
+    from spectralcell import energetics
+
+    model, fields = small_model(active_stress=0.7)
+    grid = model.grid
+    xx, yy = grid.coordinates
+    u = 0.05 * np.stack([np.sin(2 * np.pi * xx / 32.0), np.cos(2 * np.pi * yy / 24.0)])
+    velocity = 0.5 * u
+    rho, psi = fields.rho, fields.psi
+    np.testing.assert_array_equal(model.stress_trace(rho, psi, u),
+                                  energetics.stress_trace(model, rho, psi, u))
+    densities = model.strain_energy_densities(u)
+    for mine, theirs in zip(densities, energetics.strain_energy_densities(model, u)):
+        np.testing.assert_array_equal(mine, theirs)
+    np.testing.assert_array_equal(model.strain_energy_density(rho, psi, u),
+                                  energetics.strain_energy_density(model, rho, psi, u))
+    assert model.strain_energy(rho, psi, u) == energetics.strain_energy(model, rho, psi, u)
+    assert model.strain_energy(rho, psi, u, densities) == model.strain_energy(rho, psi, u)
+    assert (model.interface_power(rho, psi, u, velocity)
+            == energetics.interface_power(model, rho, psi, u, velocity))
+    # the moduli are those of the mechanics
+    mechanics = model.mechanics(fields)
+    for mine, theirs in zip(energetics.moduli(model, rho, psi),
+                            (mechanics.shear_modulus, mechanics.lame_lambda,
+                             mechanics.active_stress)):
+        np.testing.assert_array_equal(mine, theirs)
