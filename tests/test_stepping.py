@@ -1,4 +1,7 @@
-"""The stepper's bookkeeping: spectral coefficients carried in the State."""
+"""The stepper's bookkeeping: spectral coefficients carried in the State, the
+FFT count, the step controller."""
+
+import dataclasses
 
 import numpy as np
 import pytest
@@ -100,3 +103,48 @@ def test_step_reports_the_engines_count_of_transforms(scheme):
         fft.reset_counts()
         state, info = stepper.step(state)
         assert info.ffts == fft.transform_count > 0
+
+
+def _controller(**changes):
+    from spectralcell.control import StepController
+
+    run = sc.setups.adhered_disk(grid=48, domain_size=34.0, cell_radius=8.0, interface_width=1.5)
+    numerics = dataclasses.replace(run.stepper.numerics, **changes)
+    return StepController(run.model, numerics), numerics, run.state
+
+
+def test_controller_first_step_and_next_step():
+    """The first step without history starts at Δt·sqrt(tol); the next step
+    grows by at most 2×, towards dt, and shrinks with the phase change and
+    the error."""
+    controller, numerics, state = _controller(adaptive=1, error_tolerance=1e-2, dt=0.01,
+                                              max_phase_change=0.1)
+    first = controller.first_step(state.replace(dt=0.0), history_known=False)
+    assert first == pytest.approx(0.01 * 0.1)
+    assert controller.first_step(state.replace(dt=0.004), history_known=True) == 0.004
+    assert controller.first_step(state, history_known=True, dt_limit=1e-5) == 1e-5
+    assert controller.next_step(1e-3, 0.0, 0.0, True) == 2e-3
+    assert controller.next_step(8e-3, 0.0, 0.0, True) == 0.01
+    assert controller.next_step(1e-3, 0.09, 0.0, True) == pytest.approx(1e-3)
+    assert controller.next_step(1e-3, 0.0, 4e-2, True) == pytest.approx(0.45e-3)
+    assert controller.next_step(1e-3, 10.0, 0.0, True) == pytest.approx(0.2e-3)
+
+
+def test_controller_retries_until_accepted():
+    """A trial whose phase change is above 1.5 × max_phase_change is retried
+    shorter; the error control's shrink is kept when smaller."""
+    import types
+
+    controller, numerics, _ = _controller(adaptive=1, max_phase_change=0.1)
+    tried = []
+
+    def attempt(work, dt, retried):
+        tried.append((dt, retried))
+        change = 0.4 if len(tried) == 1 else 0.05
+        return types.SimpleNamespace(change=change, shrink=0.5 if len(tried) == 2 else 1.0)
+
+    trial, dt, rejected = controller.settle(attempt, None, 1e-2)
+    assert rejected == 2 and trial.change == 0.05
+    assert tried[0] == (1e-2, False) and tried[1][1] and tried[2][1]
+    assert tried[1][0] == pytest.approx(1e-2 * 0.9 * 0.1 / 0.4)
+    assert dt == pytest.approx(tried[1][0] * 0.5)
