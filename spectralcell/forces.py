@@ -23,6 +23,15 @@ from . import kernels, shapes
 from .params import check_number
 
 
+def _unit_field(name: str, field) -> np.ndarray:
+    """``field`` as a float array; ValueError unless finite and in [0, 1]
+    everywhere (to 10⁻¹² of round-off), ``name`` naming it."""
+    field = np.asarray(field, dtype=float)
+    if not np.all(np.isfinite(field)) or field.min() < -1e-12 or field.max() > 1 + 1e-12:
+        raise ValueError(f"{name} field must be finite and in [0, 1] everywhere")
+    return field
+
+
 def interface_direction(fields, saturation: float):
     """∇h(ρ)/f(h(ρ)) with f(q) = sqrt(1 + ϵ|∇q|²) (docs/model.md, "Obstacles,
     plates and cortical tension"), 1/µm, shape
@@ -171,10 +180,7 @@ class Obstacle(ForceTerm):
     name = "obstacle"
 
     def __init__(self, field, strength, saturation=0.0025, description=None):
-        field = np.asarray(field, dtype=float)
-        if not np.all(np.isfinite(field)) or field.min() < -1e-12 or field.max() > 1 + 1e-12:
-            raise ValueError("obstacle field must be finite and in [0, 1] everywhere")
-        self.field = field
+        self.field = _unit_field("obstacle", field)
         self.strength = check_number("strength", strength, "kPa", 0.0)
         self.saturation = check_number("saturation", saturation, "µm²", 0.0)
         self.description = dict(description or {})
@@ -383,10 +389,7 @@ class Suction(ForceTerm):
     name = "suction"
 
     def __init__(self, lumen, pressure=0.0, saturation=0.0025):
-        lumen = np.asarray(lumen, dtype=float)
-        if not np.all(np.isfinite(lumen)) or lumen.min() < -1e-12 or lumen.max() > 1 + 1e-12:
-            raise ValueError("lumen field must be finite and in [0, 1] everywhere")
-        self.lumen = lumen
+        self.lumen = _unit_field("lumen", lumen)
         self.pressure = check_number("pressure", pressure, "kPa")
         self.saturation = check_number("saturation", saturation, "µm²", 0.0)
 
@@ -444,10 +447,7 @@ class BeadAdhesion(ForceTerm):
     name = "bead_adhesion"
 
     def __init__(self, bead, adhesion, grid, description=None):
-        bead = np.asarray(bead, dtype=float)
-        if not np.all(np.isfinite(bead)) or bead.min() < -1e-12 or bead.max() > 1 + 1e-12:
-            raise ValueError("bead field must be finite and in [0, 1] everywhere")
-        self.bead = bead
+        self.bead = bead = _unit_field("bead", bead)
         self.adhesion = check_number("bead_adhesion", adhesion, "nN/µm²", 0.0)
         # numpy.fft, not the model's FFT engine: ∇φ_b is made once, and the
         # engine's inverse rounds differently (scipy normalises once by

@@ -191,12 +191,8 @@ class Axisymmetric(Geometry):
         weight[:, centre - 1:centre + 1] -= np.pi * grid.dx ** 2 * grid.dy / 24.0
         return weight
 
-    @staticmethod
-    def radius(grid) -> np.ndarray:
-        """Signed r of the grid columns (1D, length nx): odd in r."""
-        return grid.x
-
     def inverse_radius(self, grid):
+        """1/r of the grid columns: signed (odd in r), the grid mirroring r."""
         return grid.inverse_x
 
     def output_columns(self, grid) -> slice:
