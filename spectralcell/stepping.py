@@ -72,7 +72,6 @@ a slow creep of the shape, and so at another state than short steps.)
 from __future__ import annotations
 
 import dataclasses
-import logging
 import math
 from dataclasses import dataclass
 from functools import partial
@@ -85,8 +84,6 @@ from .model import Model
 from .params import Numerics
 from .solvers import (SOLVERS, ConstantReference, MechanicsSolver,  # noqa: F401
                       PreconditionedCG, SolveResult, _power_of_ten)
-
-logger = logging.getLogger(__name__)
 
 
 @dataclass(frozen=True)
