@@ -33,7 +33,8 @@ def text_of(path: Path) -> str:
 
 def test_api_page_documents_the_public_objects(html):
     api = (html / "api.html").read_text(encoding="utf-8")
-    for anchor in ("spectralcell.stepping.Stepper", "spectralcell.stepping.integrate",
+    for anchor in ("spectralcell.stepping.Stepper", "spectralcell.integration.integrate",
+                   "spectralcell.integration.History", "spectralcell.results.describe",
                    "spectralcell.setups.plate_compression", "spectralcell.fits.hertz_force",
                    "spectralcell.forces.ForceTerm", "spectralcell.model.Model",
                    "spectralcell.params.Numerics", "spectralcell.protocols.Stage",
