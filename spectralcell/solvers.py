@@ -190,7 +190,7 @@ def _start(residual, guess, apply, target, norm0):
     return increment, r, 1, norm <= target
 
 
-class _PlaneSystem:
+class _SymmetricSystem:
     """Operator and preconditioner of a solve with a symmetric operator.
 
     The preconditioner is the constant-reference Fourier inverse plus (when
@@ -346,7 +346,7 @@ class PreconditionedCG(MechanicsSolver):
         reference = model.reference_moduli(mechanics, self.reference_factor)
         if model.geometry.symmetric_operator:
             jacobi = self.jacobi(model, mechanics, mass) if self.additive else None
-            system = _PlaneSystem(model, mechanics, mass, reference, jacobi)
+            system = _SymmetricSystem(model, mechanics, mass, reference, jacobi)
             return self._conjugate_gradients(system, residual, numerics, guess, target, norm0)
         jacobi = self.jacobi(model, mechanics, mass, model._inverse_r)
         system = _GeneralSystem(model, mechanics, mass, reference, jacobi)
