@@ -6,7 +6,8 @@ A term contributes to F_tot = F − γ(1 − h(ρ)) u in one or both of two ways
 * ``stiffness(fields)`` — a field K_i(x) ≥ 0 with F_i = −K_i(x) u. Such
   terms are linear in u and are treated implicitly by the steppers.
 * ``force(fields)`` — an explicit, u-independent force density, shape
-  ``(2, ny, nx)`` (nN/µm³ in plane stress).
+  ``(2, ny, nx)`` (nN/µm² in plane stress, thickness-integrated; nN/µm³
+  otherwise).
 
 Either may return ``None``. ``fields`` is a :class:`spectralcell.model.Fields`
 (phase fields, their interpolations and gradients at the current step, and

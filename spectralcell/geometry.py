@@ -89,10 +89,24 @@ class Geometry:
     # -- mechanics ---------------------------------------------------------
     @staticmethod
     def strain(fft, grid, displacement_hat):
-        """In-plane strain ``(ε_xx, ε_yy, ε_xy)`` (real, dimensionless) of the
-        displacement coefficients û (µm): ε = ½(∇u + ∇uᵀ) by spectral first
-        derivatives, 3 inverse FFTs. The one strain of the package: the time
-        step and the diagnostics both use it."""
+        """In-plane strain ε = ½(∇u + ∇uᵀ) by spectral first derivatives.
+
+        The one strain of the package: the time step and the diagnostics
+        both use it (3 inverse FFTs).
+
+        Parameters
+        ----------
+        fft : FFTEngine
+            The engine of the grid's shape.
+        grid : Grid
+        displacement_hat : ndarray
+            û, rfft2 coefficients of u (µm), ``(2, ny, nx//2+1)``.
+
+        Returns
+        -------
+        ndarray
+            ``(ε_xx, ε_yy, ε_xy)``, real, dimensionless, ``(3, ny, nx)``.
+        """
         kxd, kyd, scale = grid.kx_derivative_line, grid.ky_derivative_line, fft.inverse_scale
         return fft.inverse_each(3, lambda component, out: kernels.strain_hat(
             displacement_hat, component, kxd, kyd, scale, out))
@@ -106,10 +120,28 @@ class Geometry:
 
     def stress_divergence(self, fft, grid, strain, shear_modulus, lame_lambda, active_stress,
                           displacement_hat, displacement=None):
-        """∇·σ (real, stress unit per µm) of σ = 2 μ ε + (λ tr ε + s) 1 at the
-        strain ``strain`` (:meth:`strain` of ``displacement_hat``): 5 FFTs
-        (3 forward of σ, 2 inverse). ``displacement``, the real u, is not
-        needed in the plane."""
+        """∇·σ of σ = 2 μ ε + (λ tr ε + s) 1 (5 FFTs: 3 forward, 2 inverse).
+
+        Parameters
+        ----------
+        fft : FFTEngine
+        grid : Grid
+        strain : ndarray
+            :meth:`strain` of ``displacement_hat``, ``(3, ny, nx)``.
+        shear_modulus, lame_lambda, active_stress : ndarray
+            μ(x), λ(x) and s(x), ``(ny, nx)``: nN/µm in plane stress, kPa
+            otherwise.
+        displacement_hat : ndarray
+            û (µm), ``(2, ny, nx//2+1)``.
+        displacement : ndarray, optional
+            The real u (µm); not needed in the plane.
+
+        Returns
+        -------
+        ndarray
+            ∇·σ, real ``(2, ny, nx)``: nN/µm² in plane stress, nN/µm³
+            otherwise.
+        """
         mu, lam = shear_modulus, lame_lambda
         stress_hat = fft.forward_each(3, lambda component, out: kernels.stress_component(
             strain, mu, lam, active_stress, component, out))
@@ -122,8 +154,10 @@ class Geometry:
 
     def stress_trace(self, divergence, displacement, shear_modulus, lame_lambda,
                      active_stress, grid):
-        """tr Σ of σ = 2με + λ tr ε 1 + s 1 from ∇·u = ``divergence`` (1/1):
-        the in-plane trace σ_xx + σ_yy = 2(μ + λ) ∇·u + 2s."""
+        """tr Σ of σ = 2με + λ tr ε 1 + s 1 from ∇·u = ``divergence``
+        (dimensionless) and the moduli (the stress unit): the in-plane trace
+        σ_xx + σ_yy = 2(μ + λ) ∇·u + 2s. ``displacement`` (µm) enters in
+        axial symmetry only."""
         return 2.0 * (shear_modulus + lame_lambda) * divergence + 2.0 * active_stress
 
     # -- phase fields ------------------------------------------------------

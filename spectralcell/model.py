@@ -297,9 +297,9 @@ class Model:
 
     def force_residual(self, displacement, displacement_hat, fields: Fields,
                        mechanics: Mechanics):
-        """Force imbalance r₀ = ∇·Σ + F_tot at u (nN/µm³ in plane stress), i.e.
-        ξ ∂t u, and the squared norms Σ(ρ r₀)², Σ(ρ b)² of it and of the
-        driving force b (see :meth:`driving_force`)."""
+        """Force imbalance r₀ = ∇·Σ + F_tot at u (nN/µm² in plane stress,
+        nN/µm³ otherwise), i.e. ξ ∂t u, and the squared norms Σ(ρ r₀)²,
+        Σ(ρ b)² of it and of the driving force b (see :meth:`driving_force`)."""
         divergence, _ = self.stress_divergence(displacement_hat, mechanics,
                                                displacement=displacement)
         residual = self.fft.empty_real((2,))
