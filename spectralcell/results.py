@@ -1,7 +1,7 @@
 """Result files read back: what a result (or sweep) dataset holds.
 
 A result is the :class:`xarray.Dataset` a set-up or :func:`spectralcell.sweep`
-writes (docs/api.md, "Output contract"), read back from its netCDF file,
+writes (docs/api.md, "The output contract"), read back from its netCDF file,
 also while a run is still streaming to it:
 
 * :func:`open_result`: a result file opened lazily, without HDF5's file
