@@ -5,24 +5,30 @@ streamed output and the progress bar."""
 from __future__ import annotations
 
 import sys
+from array import array
 from dataclasses import dataclass, field
 
+import numpy as np
+
+from .series import STEP_SERIES, Diagnostics, Schema
 from .stepping import NonFiniteError, State, Stepper
 
 
 @dataclass
 class History:
-    """Time series recorded by :func:`integrate` (plain lists, one entry per
-    recorded step)."""
+    """What :func:`integrate` recorded: one row per recorded step of every
+    series of the run's :class:`~spectralcell.series.Schema` (``records``:
+    ``{name: array of float64}``, the names of the dataset and of the
+    streamed file), and the run's counters.
 
-    time: list = field(default_factory=list)
-    dt: list = field(default_factory=list)
-    residual: list = field(default_factory=list)
-    phase_change: list = field(default_factory=list)
-    iterations: list = field(default_factory=list)
-    rejected: list = field(default_factory=list)
-    error: list = field(default_factory=list)
-    diagnostics: dict = field(default_factory=dict)
+    A streamed run appends the same rows to its file
+    (:class:`~spectralcell.streaming.StreamingOutput`); the History is the
+    record the dataset is made from, so nothing is read back. A resumed run
+    starts from the copy of the records in its checkpoint. Each value takes
+    8 bytes (``array.array``), about 1 MB per 10⁴ records of a dozen series.
+    """
+
+    records: dict = field(default_factory=dict)
     ffts: int = 0
     steps: int = 0
     converged: bool = False
@@ -30,16 +36,41 @@ class History:
     #: the residual at the start of the last step
     final_residual: float = float("nan")
 
-    def record(self, state, info, diagnostics):
-        self.time.append(state.time)
-        self.dt.append(info.dt)
-        self.residual.append(info.residual)
-        self.phase_change.append(info.phase_change)
-        self.iterations.append(info.iterations)
-        self.rejected.append(info.rejected)
-        self.error.append(info.error)
-        for name, value in diagnostics.items():
-            self.diagnostics.setdefault(name, []).append(value)
+    def append(self, row: dict):
+        """Add one record ``{name: value}``."""
+        for name, value in row.items():
+            self.records.setdefault(name, array("d")).append(value)
+
+    def arrays(self, count=None) -> dict:
+        """``{name: ndarray}`` of the records (the first ``count``)."""
+        return {name: np.array(values, dtype=float)[:count]
+                for name, values in self.records.items()}
+
+    @classmethod
+    def from_arrays(cls, series: dict, **counters) -> "History":
+        """A History holding the records ``{name: values}`` (a checkpoint's copy)."""
+        return cls(records={name: array("d", np.ascontiguousarray(values, dtype=float).tobytes())
+                            for name, values in series.items()}, **counters)
+
+    def _series(self, name) -> np.ndarray:
+        # a copy: a numpy view would pin the array's buffer, and the next
+        # append would fail
+        return np.array(self.records.get(name, ()), dtype=float)
+
+    # the stepper's series under the names of its StepInfo (benchmarks read these)
+    time = property(lambda self: self._series("time"), doc="recorded times, s")
+    dt = property(lambda self: self._series("dt"), doc="steps taken, s")
+    residual = property(lambda self: self._series("equilibrium_residual"),
+                        doc="equilibrium residual at the start of each step")
+    phase_change = property(lambda self: self._series("phase_change"))
+    iterations = property(lambda self: self._series("cg_iterations"))
+    rejected = property(lambda self: self._series("rejected_steps"))
+    error = property(lambda self: self._series("time_error"))
+
+    @property
+    def diagnostics(self) -> dict:
+        """``{name: values}`` of the series that are not the stepper's own."""
+        return {name: self._series(name) for name in self.records if name not in STEP_SERIES}
 
 
 def _progress_enabled(progress):
@@ -65,8 +96,8 @@ def integrate(stepper: Stepper, state: State, t_end: float, *, until_equilibrium
         equilibrium; no step is taken from it), or the residual after a
         step's mechanics (``StepInfo.settled_residual``, schemes with an
         inner solve) is (the step's new state is then the equilibrium).
-    diagnostics : dict of name -> callable(state) -> float, optional
-        Evaluated on the recorded states.
+    diagnostics : Diagnostics or dict of name -> callable(state) -> float, optional
+        Evaluated on the recorded states (a plain dict: series without units).
     every : int
         Record every ``every`` steps (and the last).
     progress : bool or None
@@ -75,9 +106,8 @@ def integrate(stepper: Stepper, state: State, t_end: float, *, until_equilibrium
         Largest number of steps (counted by ``history``).
     callback : callable(state, info), optional
     output : spectralcell.streaming.StreamingOutput, optional
-        Streams the records, snapshots and checkpoints to files instead of
-        keeping the records in the History (whose lists then stay empty:
-        memory does not grow with the run).
+        Streams the records (the History's rows), snapshots and checkpoints
+        to files.
     history : History, optional
         Counters to continue (a resumed run); a new History by default.
 
@@ -87,65 +117,90 @@ def integrate(stepper: Stepper, state: State, t_end: float, *, until_equilibrium
     """
     from tqdm.auto import tqdm
 
-    diagnostics = diagnostics or {}
     history = History() if history is None else history
-
-    def record(recorded, info):
-        values = {k: f(recorded) for k, f in diagnostics.items()}
-        if output is None:
-            history.record(recorded, info, values)
-        else:
-            output.record(recorded, info, values)
-
+    loop = _Loop(stepper, state, t_end, until_equilibrium, Schema(_registry(diagnostics)),
+                 every, callback, output, history)
     if output is not None:
         output.start(state)
-    tolerance = stepper.numerics.equilibrium_tolerance
     bar = tqdm(total=float(t_end), initial=float(state.time), unit="s", unit_scale=False,
                disable=not _progress_enabled(progress), leave=False,
                bar_format="{l_bar}{bar}| {n:.3g}/{total:.3g} s [{elapsed}<{remaining}{postfix}]")
     try:
-        while state.time < t_end * (1 - 1e-12):
+        while loop.state.time < t_end * (1 - 1e-12):
             if max_steps is not None and history.steps >= max_steps:
                 break
-            remaining = t_end - state.time
-            try:
-                new_state, info = stepper.step(state, dt_limit=remaining)
-            except NonFiniteError as error:
-                error.state, error.history = state, history
-                if output is not None:  # the last good state: snapshot and checkpoint
-                    output.finish(state, history)
-                raise
-            history.ffts += info.ffts
-            history.final_residual = info.residual
-            if until_equilibrium and info.residual <= tolerance:
-                history.converged = True
-                if history.steps == 0 or history.steps % every:
-                    record(state, info)
+            info, done = loop.advance()
+            if done:
                 break
-            state = new_state
-            history.steps += 1
-            settled = until_equilibrium and info.settled_residual <= tolerance
-            if settled:
-                history.converged = True
-                history.final_residual = info.settled_residual
-            if history.steps % every == 0 or state.time >= t_end * (1 - 1e-12) or settled:
-                record(state, info)
-            if output is not None:
-                output.after_step(state, history)
-            if settled:
-                if callback is not None:
-                    callback(state, info)
-                break
-            if callback is not None:
-                callback(state, info)
             bar.update(info.dt)
             bar.set_postfix_str(f"dt={info.dt:.2g} res={info.residual:.2g}", refresh=False)
     except KeyboardInterrupt:
         if output is not None:  # keep what was computed, resumable from here
-            output.finish(state, history)
+            output.finish(loop.state, history)
         raise
     finally:
         bar.close()
     if output is not None:
-        output.finish(state, history)
-    return state, history
+        output.finish(loop.state, history)
+    return loop.state, history
+
+
+class _Loop:
+    """One :func:`integrate` call: the step, the equilibrium test and the records."""
+
+    def __init__(self, stepper, state, t_end, until_equilibrium, schema, every, callback,
+                 output, history):
+        #: the current state: the last one accepted (what an interrupt saves)
+        self.state = state
+        self.stepper, self.t_end, self.until_equilibrium = stepper, t_end, until_equilibrium
+        self.schema, self.every, self.callback = schema, every, callback
+        self.output, self.history = output, history
+        self.tolerance = stepper.numerics.equilibrium_tolerance
+
+    def record(self, recorded, info):
+        """One row of the schema, kept by the History and streamed by the output."""
+        row = self.schema.row(recorded, info)
+        self.history.append(row)
+        if self.output is not None:
+            self.output.record(row)
+
+    def advance(self):
+        """One step from the current state: ``(info, done)``, done when the run
+        reached equilibrium (at the start of the step, or after its mechanics)."""
+        history, output, state = self.history, self.output, self.state
+        try:
+            new_state, info = self.stepper.step(state, dt_limit=self.t_end - state.time)
+        except NonFiniteError as error:
+            error.state, error.history = state, history
+            if output is not None:  # the last good state: snapshot and checkpoint
+                output.finish(state, history)
+            raise
+        history.ffts += info.ffts
+        history.final_residual = info.residual
+        if self.until_equilibrium and info.residual <= self.tolerance:
+            history.converged = True
+            if history.steps == 0 or history.steps % self.every:
+                self.record(state, info)
+            return info, True
+        self.state = state = new_state
+        history.steps += 1
+        settled = self.until_equilibrium and info.settled_residual <= self.tolerance
+        if settled:
+            history.converged = True
+            history.final_residual = info.settled_residual
+        if history.steps % self.every == 0 or state.time >= self.t_end * (1 - 1e-12) or settled:
+            self.record(state, info)
+        if output is not None:
+            output.after_step(state, history)
+        if self.callback is not None:
+            self.callback(state, info)
+        return info, settled
+
+
+def _registry(diagnostics) -> Diagnostics:
+    """A :class:`~spectralcell.series.Diagnostics` of ``diagnostics`` (a plain
+    dict of functions gets series without units)."""
+    if isinstance(diagnostics, Diagnostics):
+        return diagnostics
+    diagnostics = diagnostics or {}
+    return Diagnostics.from_tables(diagnostics, {name: ("", name) for name in diagnostics})

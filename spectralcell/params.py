@@ -17,10 +17,31 @@ import numpy as np
 from . import units
 
 
-def _param(default, unit, low=None, high=None, low_open=False, high_open=False, doc=""):
-    return field(default=default, metadata={"unit": unit, "low": low, "high": high,
-                                            "low_open": low_open, "high_open": high_open,
-                                            "doc": doc})
+def _param(default, unit, low=None, high=None, low_open=False, high_open=False, doc="",
+           integer=False, unit_of=None):
+    """A dataclass field with its metadata: ``unit`` (the unit text; with
+    ``unit_of`` the plane-stress one), the allowed range, ``integer``, ``doc``
+    (the long name shown in help texts) and ``unit_of``, a function of the
+    geometry's name giving the unit where it depends on the geometry."""
+    metadata = {"unit": unit, "low": low, "high": high, "low_open": low_open,
+                "high_open": high_open, "doc": doc, "integer": integer}
+    if unit_of is not None:
+        metadata["unit_of"] = unit_of
+    return field(default=default, metadata=metadata)
+
+
+def _choice(default, choices, doc=""):
+    """A dataclass field that takes one of ``choices`` (strings)."""
+    return field(default=default, metadata={"choices": tuple(choices), "doc": doc})
+
+
+def field_unit(meta, geometry: str | None = None) -> str:
+    """The unit of a field with metadata ``meta`` in ``geometry`` (a name of
+    :data:`spectralcell.units.GEOMETRIES`; None: its plane-stress unit)."""
+    unit_of = meta.get("unit_of")
+    if unit_of is None or geometry is None:
+        return meta.get("unit", "")
+    return unit_of(geometry)
 
 
 def _range_text(name, meta, unit_text=""):
@@ -163,7 +184,7 @@ class Cell(_Parameters):
     friction : float
         ξ, nN·s/µm³ in plane stress (nN·s/µm⁴ otherwise), > 0.
     suppression : float
-        γ, same unit as ξ, >= 0.
+        γ, a spring: nN/µm³ in plane stress (nN/µm⁴ otherwise), >= 0.
     diffusion : float
         D_ρ = D_ψ, µm²/s, > 0.
     interface_width : float
@@ -178,8 +199,12 @@ class Cell(_Parameters):
     active_stress: float = _param(1.0, units.MODULUS, 0.0, None, doc="active stress σ0")
     nucleus_contraction: float = _param(0.0, "1", 0.0, 1.0, doc="nucleus contraction fraction f")
     thickness: float = _param(1.0, units.LENGTH, 0.0, None, low_open=True, doc="cell height d")
-    friction: float = _param(0.004, "nN·s/µm³", 0.0, None, low_open=True, doc="friction ξ")
-    suppression: float = _param(0.014, "nN·s/µm³", 0.0, None, doc="suppression γ")
+    friction: float = _param(0.004, units.friction_unit("plane-stress"), 0.0, None,
+                             low_open=True, doc="friction ξ", unit_of=units.friction_unit)
+    # γ is a spring (a force density per displacement, docs/model.md,
+    # 'Conventions'): the unit of the adhesion Y, not of ξ
+    suppression: float = _param(0.014, units.adhesion_unit("plane-stress"), 0.0, None,
+                                doc="suppression γ", unit_of=units.adhesion_unit)
     diffusion: float = _param(1.25, "µm²/s", 0.0, None, low_open=True,
                               doc="phase-field diffusion D")
     interface_width: float = _param(0.5, units.LENGTH, 0.0, None, low_open=True,
@@ -243,26 +268,29 @@ class Numerics(_Parameters):
     """
 
     dt: float = _param(1e-3, units.TIME, 0.0, 10.0, low_open=True, doc="time step")
-    scheme: str = field(default="implicit-pcg", metadata={"choices": SCHEMES})
-    adaptive: int = _param(1, "1", 0, 1, doc="limit the advective change per step (1) or not (0)")
+    scheme: str = _choice("implicit-pcg", SCHEMES,
+                          doc="mechanics scheme (semi-implicit: cheaper steps, slower "
+                              "equilibrium)")
+    adaptive: int = _param(1, "1", 0, 1, integer=True,
+                           doc="1: shorten steps in fast transients (accuracy); 0: fixed dt")
     max_phase_change: float = _param(0.02, "1", 0.0, 0.5, low_open=True,
-                                     doc="largest advective phase-field change per step")
+                                     doc="adaptive-step bound on the advective phase-field "
+                                         "change")
     error_tolerance: float = _param(0.0, "1", 0.0, 1.0,
-                                    doc="relative local time error per step (0: off)")
-    time_order: int = field(default=2, metadata={
-        "unit": "1", "low": 1, "high": 2, "low_open": False, "high_open": False,
-        "integer": True, "doc": "order of the mechanics time stepping (implicit-pcg)"})
+                                    doc="with adaptive: relative local time error per step "
+                                        "(0: no error control)")
+    time_order: int = _param(2, "1", 1, 2, integer=True,
+                             doc="mechanics time stepping: 1 backward Euler, 2 BDF2 "
+                                 "(implicit-pcg)")
     equilibrium_tolerance: float = _param(1e-3, "1", 0.0, 1.0, low_open=True,
                                           doc="relative force residual that ends a run")
     cg_tolerance: float = _param(3e-2, "1", 0.0, 1.0, low_open=True,
-                                 doc="relative residual of the inner CG solve")
-    cg_max_iterations: int = field(default=1000, metadata={
-        "unit": "1", "low": 1, "high": None, "low_open": False, "high_open": False,
-        "integer": True, "doc": "iteration cap of the inner solve"})
-    fft_backend: str = field(default="auto", metadata={"choices": ("auto", "pyfftw", "scipy")})
-    fft_threads: int = field(default=1, metadata={
-        "unit": "1", "low": 1, "high": 256, "low_open": False, "high_open": False,
-        "integer": True, "doc": "threads per FFT"})
+                                 doc="implicit-pcg: each step's inner solve stops at this "
+                                     "fraction of its initial residual")
+    cg_max_iterations: int = _param(1000, "1", 1, None, integer=True,
+                                    doc="iteration cap of the inner solve")
+    fft_backend: str = _choice("auto", ("auto", "pyfftw", "scipy"), doc="FFT library")
+    fft_threads: int = _param(1, "1", 1, 256, integer=True, doc="threads per FFT")
 
     def _validate(self):
         object.__setattr__(self, "adaptive", int(self.adaptive))

@@ -3,8 +3,8 @@
 A :class:`Stage` integrates until mechanical equilibrium or for a duration,
 after making its :class:`ModelChange` s (remove an adhesion spot, move the
 plates, switch a pressure). The time loop itself knows nothing of them:
-:meth:`spectralcell.setups.Run.execute` runs the stages one after the
-other with :func:`~spectralcell.stepping.integrate`, and a checkpoint
+the runner (:func:`spectralcell.runner.run_stages`) runs the stages one
+after the other with :func:`~spectralcell.integration.integrate`, and a checkpoint
 records the stage, so a resumed run re-makes the changes of the stages
 already begun (changes are idempotent) and goes on.
 """

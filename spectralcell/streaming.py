@@ -7,13 +7,16 @@ A run with an output file writes, while it goes,
   coordinate ``snapshot_time``) to the result file ``OUT``. Records are
   buffered and appended on a schedule (:class:`Schedule`); between appends
   the file is closed and complete, so ``xarray.open_dataset(OUT)`` works
-  while the run is going and after it was killed. Only the buffered records
-  are held in memory.
+  while the run is going and after it was killed. Snapshots are held in
+  memory only until they are appended; the time series stay in the run's
+  :class:`~spectralcell.integration.History` too (8 bytes a value), which
+  is the record the final dataset is made from.
 * a checkpoint ``OUT.checkpoint`` on its own schedule: the whole
   :class:`~spectralcell.stepping.State` (fields, clock, next step, last
-  velocity, the carried spectra and the previous phase fields), the run's counters and a copy of the
-  time series, written to a temporary file and renamed, so a killed write
-  leaves the previous checkpoint intact.
+  velocity, the carried spectra and the previous phase fields), the run's
+  counters and a copy of the time series (the in-memory
+  :class:`~spectralcell.integration.History`), written to a temporary file
+  and renamed, so a killed write leaves the previous checkpoint intact.
 
 :func:`resume` continues a killed run from its checkpoint: it cuts the result
 file back to the checkpoint (records written after it are made again), and
@@ -57,18 +60,6 @@ import xarray as xr
 from . import io
 
 logger = logging.getLogger(__name__)
-
-#: time-series variables every run records (the stepper's own), with units
-STEP_SERIES = {
-    "dt": ("s", "time step taken"),
-    "equilibrium_residual": ("1", "relative force-balance residual ‖ρ(∇·Σ+F)‖/‖ρ b‖ at the "
-                                  "start of the step"),
-    "phase_change": ("1", "largest advective phase-field change in the step"),
-    "cg_iterations": ("1", "inner CG iterations in the step"),
-    "rejected_steps": ("1", "shortened retries before the step was accepted"),
-    "time_error": ("1", "estimated relative local time error of the step (NaN: not estimated)"),
-}
-
 
 @dataclass(frozen=True)
 class Schedule:
@@ -484,11 +475,9 @@ class StreamingOutput:
         if self.snapshot_count == 0 and not self.pending_snapshots:
             self._snapshot(state)  # the initial state
 
-    def record(self, state, info, diagnostics: dict):
-        row = {"time": state.time, "dt": info.dt, "equilibrium_residual": info.residual,
-               "phase_change": info.phase_change, "cg_iterations": info.iterations,
-               "rejected_steps": info.rejected, "time_error": info.error}
-        row.update(diagnostics)
+    def record(self, row: dict):
+        """Buffer one record ``{name: value}`` (a row of the run's
+        :class:`~spectralcell.series.Schema`, which the History keeps too)."""
         self.rows.append(row)
 
     def after_step(self, state, history):
@@ -528,9 +517,10 @@ class StreamingOutput:
         self.flush()
         path = checkpoint_path(self.stream.path)
         try:
+            # the History holds the records the file holds (flushed above)
             write_checkpoint(path, state, history, run_settings=self.run_settings,
                              stream_counts=(self.records, self.snapshot_count),
-                             series=self.stream.series(self.records))
+                             series=history.arrays(self.records))
         except OSError as error:
             raise self._failure(path, error) from error
         self.checkpointed = (state.step, state.time)

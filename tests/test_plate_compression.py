@@ -145,7 +145,7 @@ def test_pancake_is_flat_and_has_the_sphere_volume():
                                              domain_size=36.0, max_compression=0.05,
                                              nucleus_volume_fraction=0.04))
     assert run.model.grid.shape == (64, 128)
-    height = float(run.initial_height)
+    height = float(run.facts["initial_height"])
     assert height == pytest.approx(2 * 6.0 * 2 ** (-2 / 3), rel=0.01)
     # the same volume as the sphere of R_C with the same diffuse edge
     from spectralcell import shapes

@@ -82,7 +82,7 @@ def test_truncate_drops_records_after_the_checkpoint(tmp_path):
     damaged one rebuilt from the checkpoint's copy of the series."""
     stream = tmp_path / "stream.nc"
     run = sc.setups.adhered_disk(**SMALL, t_end=0.03)
-    template = run._stream_template()
+    template = sc.runner.stream_template(run)
     ResultStream.create(stream, **template)
     rows = [{name: float(i) for name in template["series"]} | {"time": 0.1 * i}
             for i in range(7)]

@@ -1,4 +1,8 @@
-"""Reference set-ups of MODEL.md: a registry of functions returning a ready Run.
+"""Reference set-ups of docs/model.md: a registry of functions returning a ready Run.
+
+Each set-up module declares a :class:`~spectralcell.setups.spec.SetupSpec`
+(``SPEC``: its parameters, parts, stages, diagnostics, post-processing,
+title and figure); ``spectralcell.setups.<name>(**parameters)`` calls it.
 
 >>> import spectralcell as sc
 >>> run = sc.setups.adhered_disk(stiffness_ratio=10, grid=256)   # doctest: +SKIP
@@ -14,6 +18,7 @@ from . import micropipette as _micropipette
 from . import plate_compression as _plate_compression
 from . import viscoelastic_compression as _viscoelastic_compression
 from .base import Parameter, Run, RunFailed, resume
+from .spec import SetupSpec
 
 adhered_disk = _adhered_disk.adhered_disk
 adhesion_failure = _adhesion_failure.adhesion_failure
@@ -22,29 +27,20 @@ micropipette = _micropipette.micropipette
 plate_compression = _plate_compression.plate_compression
 viscoelastic_compression = _viscoelastic_compression.viscoelastic_compression
 
+#: name -> the set-up's spec
+SPECS = {module.SPEC.name: module.SPEC for module in (
+    _adhered_disk, _adhesion_pattern, _adhesion_failure, _plate_compression,
+    _viscoelastic_compression, _micropipette)}
+
+#: name -> (function, parameters, summary): what the command line and sweeps read
 REGISTRY = {
-    _adhered_disk.NAME: (_adhered_disk.adhered_disk, _adhered_disk.PARAMETERS,
-                         "MODEL.md set-up 1: adhered contracting disk with a nucleus vs the "
-                         "analytic Bessel solution"),
-    _adhesion_failure.NAME: (_adhesion_failure.adhesion_failure, _adhesion_failure.PARAMETERS,
-                             "MODEL.md set-up 3: hexagon on six adhesion spots; one spot "
-                             "fails, Kelvin–Voigt relaxation"),
-    _adhesion_pattern.NAME: (_adhesion_pattern.adhesion_pattern, _adhesion_pattern.PARAMETERS,
-                             "MODEL.md set-up 2: rectangle on four corner spots; invaginated "
-                             "arcs, tr Σ along y = 0"),
-    _plate_compression.NAME: (_plate_compression.plate_compression,
-                              _plate_compression.PARAMETERS,
-                              "MODEL.md set-up 4: cell between two plates, quasi-static "
-                              "force–compression curve and contact-law fit"),
-    _viscoelastic_compression.NAME: (_viscoelastic_compression.viscoelastic_compression,
-                                     _viscoelastic_compression.PARAMETERS,
-                                     "MODEL.md set-up 6: the sphere of 4 between plates at a "
-                                     "constant velocity, force against compression in time; "
-                                     "mode=relaxation: remove the plates, energies, τ_R, η_eff"),
-    _micropipette.NAME: (_micropipette.micropipette, _micropipette.PARAMETERS,
-                         "MODEL.md set-up 7: micropipette aspiration of a sphere held by a "
-                         "bead; aspiration length and Theret's modulus"),
-}
+    name: (function, SPECS[name].parameters, SPECS[name].summary)
+    for name, function in ((_adhered_disk.NAME, adhered_disk),
+                           (_adhesion_pattern.NAME, adhesion_pattern),
+                           (_adhesion_failure.NAME, adhesion_failure),
+                           (_plate_compression.NAME, plate_compression),
+                           (_viscoelastic_compression.NAME, viscoelastic_compression),
+                           (_micropipette.NAME, micropipette))}
 
 
 def names() -> list[str]:
@@ -66,6 +62,15 @@ def parameters(name: str) -> dict[str, Parameter]:
     return REGISTRY[name][1]
 
 
+def spec(name: str) -> SetupSpec:
+    """The :class:`~spectralcell.setups.spec.SetupSpec` of a set-up of the package."""
+    get(name)
+    try:
+        return SPECS[name]
+    except KeyError:
+        raise ValueError(f"set-up {name!r} was registered without a spec") from None
+
+
 def from_dataset(dataset) -> Run:
     """Rebuild the Run that produced a result dataset (from its ``parameters``)."""
     from ..io import parameters_of
@@ -73,7 +78,6 @@ def from_dataset(dataset) -> Run:
     return get(dataset.attrs["setup"])(**parameters_of(dataset)["setup"])
 
 
-__all__ = ["Run", "RunFailed", "Parameter", "adhered_disk", "adhesion_failure",
+__all__ = ["Run", "RunFailed", "Parameter", "SetupSpec", "adhered_disk", "adhesion_failure",
            "adhesion_pattern", "plate_compression", "viscoelastic_compression", "micropipette",
-           "names", "get", "parameters",
-           "from_dataset", "resume"]
+           "names", "get", "parameters", "spec", "from_dataset", "resume", "REGISTRY", "SPECS"]

@@ -1,4 +1,4 @@
-"""Set-up 1 of MODEL.md: an adhered, contracting disk with a concentric nucleus.
+"""Set-up 1 of docs/model.md: an adhered, contracting disk with a concentric nucleus.
 
 Plane stress, d = 1 µm, ν = 0.5, E_C = 1 kPa, σ0 = 1 kPa, Y0 = 0.8 nN/µm³,
 R_C = 12.5 µm on a 50 µm periodic square. The cell contracts until
@@ -18,49 +18,110 @@ from ..analytic import AdheredDisk
 from ..forces import ElasticFoundation
 from ..geometry import PlaneStress
 from ..grid import Grid
-from ..model import Model
-from ..stepping import Stepper
-from .base import (Parameter, Run, cell_from, check_interface_width, complete_dataset,
-                   material_parameters, numerics_from, numerics_parameters,
-                   resolve_parameters)
+from ..params import Cell
+from ..runner import Run, complete_dataset, time_coordinate
+from ..series import Diagnostics
+from .spec import (Parameter, SetupSpec, add_cell_diagnostics, cell_from, check_interface_width,
+                   field_parameter, material_parameters, numerics_parameters, table)
 
 NAME = "adhered-disk"
 
-PARAMETERS = {p.name: p for p in (
+PARAMETERS = table(
     Parameter("stiffness_ratio", 10.0, "1", 0.0, None, low_open=True, doc="E_N/E_C"),
     Parameter("nucleus_radius_ratio", 0.5, "1", 0.0, 1.0, low_open=True, high_open=True,
               doc="R_N/R_C"),
     Parameter("ring_radius_ratio", 0.0, "1", 0.0, 1.0, high_open=True,
               doc="R_Y/R_C: adhesion only for r >= R_Y (0: homogeneous adhesion)"),
-    Parameter("f", 0.0, "1", 0.0, 1.0, doc="nucleus contraction fraction"),
-    Parameter("active_stress", 1.0, "kPa", 0.0, None, doc="active stress σ0"),
-    Parameter("interface_width", 0.5, "µm", 0.0, None, low_open=True, doc="w"),
+    field_parameter(Cell, "nucleus_contraction", name="f", doc="nucleus contraction fraction"),
+    field_parameter(Cell, "active_stress"),
+    field_parameter(Cell, "interface_width", doc="w"),
     Parameter("grid", 256, "1", 16, 8192, integer=True, doc="grid points per side"),
-    Parameter("dt", 0.01, "s", 0.0, 10.0, low_open=True,
-              doc="largest time step (adaptive steps are shorter in the transient)"),
     Parameter("cell_radius", 12.5, "µm", 0.0, None, low_open=True, doc="R_C"),
     Parameter("domain_size", 50.0, "µm", 0.0, None, low_open=True, doc="side of the domain"),
     Parameter("adhesion", 0.8, "nN/µm³", 0.0, None, doc="Y0"),
     Parameter("t_end", 20.0, "s", 0.0, None, low_open=True,
               doc="largest simulated time (the run stops at equilibrium)"),
     *material_parameters(),
-    *numerics_parameters(2e-3, "relative force residual that ends the run"),
+    *numerics_parameters(2e-3, "relative force residual that ends the run", dt=0.01,
+                         dt_doc="largest time step (adaptive steps are shorter in the "
+                                "transient)"),
     Parameter("stop_at_equilibrium", 1, "1", 0, 1, integer=True,
               doc="1: end the run at mechanical equilibrium; 0: run to t_end"),
-)}
+)
 
-DIAGNOSTIC_UNITS = {
-    "edge_radius": ("µm", "radius of the ρ = ½ contour along +x"),
-    "edge_displacement": ("µm", "u_r at the ρ = ½ contour along +x"),
-    "nucleus_radius": ("µm", "radius of the ψ = ½ contour along +x"),
-    "mean_displacement": ("µm", "cell-averaged displacement ⟨|u|⟩ = ∫ρ|u|/∫ρ"),
-    "cell_volume": ("µm²", "cell area ∫ρ dΩ"),
-    "nucleus_volume": ("µm²", "nucleus area ∫ψ dΩ"),
-}
+
+def _layout(parts):
+    """The square domain; ValueError for a cell or nucleus that does not fit."""
+    p = parts.parameters
+    grid = Grid.square(p["grid"], p["domain_size"])
+    width = p["interface_width"]
+    check_interface_width(width, grid, p["grid"], p["domain_size"])
+    radius = p["cell_radius"]
+    margin = 4 * width + 2.0
+    if radius + margin > p["domain_size"] / 2:
+        raise ValueError(
+            f"cell_radius = {radius} µm does not fit the domain_size = {p['domain_size']} µm "
+            f"with a margin of {margin:g} µm (4 interface_width + 2 µm, interface_width = "
+            f"{width} µm): need cell_radius <= {p['domain_size'] / 2 - margin:g} µm")
+    nucleus_radius = p["nucleus_radius_ratio"] * radius
+    if radius - nucleus_radius < 2 * width:
+        raise ValueError(
+            f"nucleus_radius_ratio = {p['nucleus_radius_ratio']} puts the nucleus edge "
+            f"({nucleus_radius:g} µm) within 2 interface_width = {2 * width:g} µm of the "
+            f"cell edge (cell_radius = {radius:g} µm): the nucleus must lie inside the cell, "
+            f"nucleus_radius_ratio <= {1 - 2 * width / radius:.4g}")
+    parts.facts["nucleus_radius"] = nucleus_radius
+    return grid, PlaneStress()
+
+
+def _cell(p):
+    return cell_from(p, nucleus_contraction=p["f"])
+
+
+def _forces(parts):
+    """The elastic foundation: homogeneous, or a ring outside r = R_Y."""
+    p, grid = parts.parameters, parts.grid
+    ring_radius = p["ring_radius_ratio"] * p["cell_radius"]
+    if ring_radius <= 0:
+        return [ElasticFoundation(p["adhesion"])]
+    adhesion_width = shapes.edge_width(p["interface_width"], 0.25, parts.cell.diffusion)
+    field = p["adhesion"] * shapes.tanh_profile(shapes.radial_distance(grid) - ring_radius,
+                                                adhesion_width)
+    return [ElasticFoundation(field, {"ring_radius": ring_radius,
+                                      "adhesion_edge_width": adhesion_width})]
+
+
+def _initial_fields(parts):
+    p, grid = parts.parameters, parts.grid
+    width = p["interface_width"]
+    return (shapes.disk(grid, p["cell_radius"], width),
+            shapes.disk(grid, parts.facts["nucleus_radius"], width))
+
+
+def _diagnostics(parts) -> Diagnostics:
+    grid, geometry = parts.grid, parts.geometry
+    table = Diagnostics()
+    table.add("edge_radius", lambda s: diagnostics.edge_radius(s.rho, grid),
+              "µm", "radius of the ρ = ½ contour along +x")
+    table.add("edge_displacement",
+              lambda s: diagnostics.edge_displacement(s.rho, s.displacement, grid),
+              "µm", "u_r at the ρ = ½ contour along +x")
+    table.add("nucleus_radius", lambda s: diagnostics.edge_radius(s.psi, grid),
+              "µm", "radius of the ψ = ½ contour along +x")
+    add_cell_diagnostics(table, parts)
+    table.add("nucleus_volume", lambda s: diagnostics.cell_volume(s.psi, grid, geometry),
+              "µm²", "nucleus area ∫ψ dΩ")
+    return table
+
+
+def _title(p) -> str:
+    return (f"Adhered disk, E_N/E_C = {p['stiffness_ratio']:g}, R_N/R_C = "
+            f"{p['nucleus_radius_ratio']:g}, R_Y/R_C = {p['ring_radius_ratio']:g}, "
+            f"f = {p['f']:g}")
 
 
 def adhered_disk(**parameters) -> Run:
-    """Build the adhered-disk run (MODEL.md set-up 1a, b, c).
+    """Build the adhered-disk run (set-up 1a, b, c of docs/model.md).
 
     Parameters
     ----------
@@ -83,59 +144,7 @@ def adhered_disk(**parameters) -> Run:
         grid spacings, a cell that does not fit the domain, or a nucleus that
         is not inside the cell.
     """
-    p = resolve_parameters(NAME, PARAMETERS, parameters)
-    grid = Grid.square(p["grid"], p["domain_size"])
-    width = p["interface_width"]
-    check_interface_width(width, grid, p["grid"], p["domain_size"])
-    radius = p["cell_radius"]
-    margin = 4 * width + 2.0
-    if radius + margin > p["domain_size"] / 2:
-        raise ValueError(
-            f"cell_radius = {radius} µm does not fit the domain_size = {p['domain_size']} µm "
-            f"with a margin of {margin:g} µm (4 interface_width + 2 µm, interface_width = "
-            f"{width} µm): need cell_radius <= {p['domain_size'] / 2 - margin:g} µm")
-    nucleus_radius = p["nucleus_radius_ratio"] * radius
-    if radius - nucleus_radius < 2 * width:
-        raise ValueError(
-            f"nucleus_radius_ratio = {p['nucleus_radius_ratio']} puts the nucleus edge "
-            f"({nucleus_radius:g} µm) within 2 interface_width = {2 * width:g} µm of the "
-            f"cell edge (cell_radius = {radius:g} µm): the nucleus must lie inside the cell, "
-            f"nucleus_radius_ratio <= {1 - 2 * width / radius:.4g}")
-    geometry = PlaneStress()
-    cell = cell_from(p, nucleus_contraction=p["f"])
-    numerics = numerics_from(p)
-    ring_radius = p["ring_radius_ratio"] * radius
-    if ring_radius > 0:
-        adhesion_width = shapes.edge_width(width, 0.25, cell.diffusion)
-        field = p["adhesion"] * shapes.tanh_profile(shapes.radial_distance(grid) - ring_radius,
-                                                    adhesion_width)
-        adhesion = ElasticFoundation(field, {"ring_radius": ring_radius,
-                                             "adhesion_edge_width": adhesion_width})
-    else:
-        adhesion = ElasticFoundation(p["adhesion"])
-    model = Model(grid, cell, geometry, [adhesion], numerics)
-    stepper = Stepper(model, numerics)
-    state = stepper.initial_state(shapes.disk(grid, radius, width),
-                                  shapes.disk(grid, nucleus_radius, width))
-
-    def area(field):
-        return diagnostics.cell_volume(field, grid, geometry)
-
-    series = {
-        "edge_radius": lambda s: diagnostics.edge_radius(s.rho, grid),
-        "edge_displacement": lambda s: diagnostics.edge_displacement(s.rho, s.displacement, grid),
-        "nucleus_radius": lambda s: diagnostics.edge_radius(s.psi, grid),
-        "mean_displacement": lambda s: diagnostics.mean_displacement(s.rho, s.displacement,
-                                                                     grid, geometry),
-        "cell_volume": lambda s: area(s.rho),
-        "nucleus_volume": lambda s: area(s.psi),
-    }
-    return Run(NAME, p, model, stepper, state, p["t_end"], bool(p["stop_at_equilibrium"]),
-               _postprocess,
-               title=f"Adhered disk, E_N/E_C = {p['stiffness_ratio']:g}, R_N/R_C = "
-                     f"{p['nucleus_radius_ratio']:g}, R_Y/R_C = {p['ring_radius_ratio']:g}, "
-                     f"f = {p['f']:g}",
-               diagnostics=series, diagnostic_units=DIAGNOSTIC_UNITS)
+    return SPEC(**parameters)
 
 
 def analytic_solution(parameters: dict, cell_radius: float, nucleus_radius: float) -> AdheredDisk:
@@ -163,8 +172,7 @@ def _postprocess(run: Run, state, history, elapsed) -> xr.Dataset:
     length = {"units": "µm"}
     ds = ds.assign_coords(radius=("radius", radius, {"units": "µm",
                                                      "long_name": "distance from the centre along +x"}))
-    ds = ds.assign_coords(time=("time", np.asarray(history.time),
-                                {"units": "s", "long_name": "time"}))
+    ds = time_coordinate(ds, history)
     ds["u_r_profile"] = ("radius", profile["u_r"],
                          {**length, "long_name": "radial displacement along +x (simulation)"})
     ds["u_r_analytic"] = ("radius", exact.displacement(np.minimum(radius, np.inf)), {
@@ -182,7 +190,7 @@ def _postprocess(run: Run, state, history, elapsed) -> xr.Dataset:
         "edge_displacement_error": ((u_sim - u_exact) / abs(u_exact) if u_exact else np.nan, "1",
                                     "relative error of the edge displacement"),
     }
-    return complete_dataset(ds, run, history, elapsed, scalars, DIAGNOSTIC_UNITS)
+    return complete_dataset(ds, run, history, elapsed, scalars)
 
 
 # -- the figure ----------------------------------------------------------------------
@@ -233,3 +241,13 @@ def figure(dataset):
     plot.zoom(axes[2], 1.3 * p["cell_radius"])
     fig.suptitle(dataset.attrs.get("title", ""))
     return fig
+
+
+SPEC = SetupSpec(
+    name=NAME,
+    summary="set-up 1 of the model: adhered contracting disk with a nucleus vs the analytic "
+            "Bessel solution",
+    parameters=PARAMETERS, layout=_layout, cell=_cell, forces=_forces,
+    initial_fields=_initial_fields, diagnostics=_diagnostics, postprocess=_postprocess,
+    title=_title, until_equilibrium=lambda p: bool(p["stop_at_equilibrium"]),
+    figure=figure)

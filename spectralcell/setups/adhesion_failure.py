@@ -1,4 +1,4 @@
-"""Set-up 3 of MODEL.md: failure of a focal adhesion.
+"""Set-up 3 of docs/model.md: failure of a focal adhesion.
 
 A regular hexagon (edge 17.5 µm) with a nucleus (R_N = 6.65 µm,
 V_N/V_C ≈ 0.17) adheres only through six spots (radius 1.25 µm,
@@ -25,23 +25,21 @@ from ..fits import fit_kelvin_voigt
 from ..forces import ElasticFoundation
 from ..geometry import PlaneStress
 from ..grid import Grid
-from ..model import Model
+from ..params import Cell
 from ..protocols import ReplaceAdhesion, Stage
-from ..stepping import Stepper
-from .base import (Parameter, Run, cell_from, check_interface_width, complete_dataset,
-                   material_parameters, numerics_from, numerics_parameters,
-                   resolve_parameters)
+from ..runner import Run, complete_dataset, time_coordinate
+from ..series import Diagnostics
+from .spec import (Parameter, SetupSpec, add_cell_diagnostics, check_interface_width,
+                   field_parameter, material_parameters, numerics_parameters, table)
 
 NAME = "adhesion-failure"
 
-PARAMETERS = {p.name: p for p in (
+PARAMETERS = table(
     Parameter("stiffness_ratio", 10.0, "1", 0.0, None, low_open=True, doc="E_N/E_C"),
     Parameter("grid", 256, "1", 16, 8192, integer=True,
-              doc="grid points per side (MODEL.md: 512)"),
-    Parameter("dt", 0.01, "s", 0.0, 10.0, low_open=True,
-              doc="largest time step (adaptive steps are shorter in fast transients)"),
-    Parameter("active_stress", 0.4, "kPa", 0.0, None, doc="σ0 (MODEL.md: σ0/E_C = 0.4)"),
-    Parameter("interface_width", 0.5, "µm", 0.0, None, low_open=True, doc="w"),
+              doc="grid points per side (the model: 512)"),
+    field_parameter(Cell, "active_stress", default=0.4, doc="σ0 (the model: σ0/E_C = 0.4)"),
+    field_parameter(Cell, "interface_width", doc="w"),
     Parameter("hexagon_edge", 17.5, "µm", 0.0, None, low_open=True,
               doc="edge (= circumradius) of the hexagon"),
     Parameter("nucleus_radius", 6.65, "µm", 0.0, None, low_open=True, doc="R_N"),
@@ -54,15 +52,8 @@ PARAMETERS = {p.name: p for p in (
     Parameter("relaxation_duration", 20.0, "s", 0.0, None, low_open=True,
               doc="longest time of the relaxation after the removal (ends at equilibrium)"),
     *material_parameters(),
-    *numerics_parameters(1e-3, "relative force residual that ends each stage"),
-)}
-
-DIAGNOSTIC_UNITS = {
-    "mean_displacement": ("µm", "cell-averaged displacement ⟨|u|⟩ = ∫ρ|u| dΩ/∫ρ dΩ"),
-    "nucleus_mean_stress": ("nN/µm", "nucleus-averaged mean stress ∫ψ ½tr Σ dΩ/∫ψ dΩ"),
-    "cell_volume": ("µm²", "cell area ∫ρ dΩ"),
-    "stage": ("1", "protocol stage: 0 contraction, 1 relaxation after the removal"),
-}
+    *numerics_parameters(1e-3, "relative force residual that ends each stage", dt=0.01),
+)
 
 
 def spot_centers(edge):
@@ -70,23 +61,9 @@ def spot_centers(edge):
     return [tuple(c) for c in shapes.regular_polygon_vertices(6, edge)]
 
 
-def adhesion_failure(**parameters) -> Run:
-    """Build the adhesion-failure run (MODEL.md set-up 3).
-
-    Parameters
-    ----------
-    **parameters
-        Any of ``PARAMETERS`` (``spectralcell list adhesion-failure``):
-        ``friction`` (ξ), ``stiffness_ratio`` (E_N/E_C), ``grid``, ``dt``, ...
-
-    Raises
-    ------
-    ValueError
-        For unknown names or out-of-range values, an interface width under
-        two grid spacings, a hexagon that does not fit the domain, or a
-        nucleus that is not inside the hexagon.
-    """
-    p = resolve_parameters(NAME, PARAMETERS, parameters)
+def _layout(parts):
+    """The square domain; ValueError for a hexagon or nucleus that does not fit."""
+    p = parts.parameters
     grid = Grid.square(p["grid"], p["domain_size"])
     width = p["interface_width"]
     check_interface_width(width, grid, p["grid"], p["domain_size"])
@@ -103,52 +80,87 @@ def adhesion_failure(**parameters) -> Run:
                          f"inside the hexagon (hexagon_edge = {edge} µm, inradius "
                          f"{inradius:.4g} µm) by 2 interface_width = {2 * width:g} µm, "
                          f"nucleus_radius <= {inradius - 2 * width:.4g} µm")
-    cell = cell_from(p)
-    numerics = numerics_from(p)
-    adhesion_width = shapes.edge_width(width, 0.25, cell.diffusion)
-    centers = spot_centers(edge)
+    return grid, PlaneStress()
 
-    def adhesion_of(spot_list):
-        return p["spot_adhesion"] * shapes.spots(grid, spot_list, p["spot_radius"],
-                                                 adhesion_width)
 
-    adhesion = ElasticFoundation(adhesion_of(centers), {"spots": len(centers),
-                                                        "spot_radius": p["spot_radius"],
-                                                        "adhesion_edge_width": adhesion_width})
-    geometry = PlaneStress()
-    model = Model(grid, cell, geometry, [adhesion], numerics)
-    stepper = Stepper(model, numerics)
-    vertices = shapes.regular_polygon_vertices(6, edge)
-    state = stepper.initial_state(shapes.polygon(grid, vertices, width),
-                                  shapes.disk(grid, p["nucleus_radius"], width))
-    removal = ReplaceAdhesion(adhesion_of(centers[1:]), {
-        "spots": len(centers) - 1, "removed_spot": list(centers[0]),
-        "spot_radius": p["spot_radius"], "adhesion_edge_width": adhesion_width})
-    stages = (Stage("contraction", p["contraction_duration"]),
-              Stage("relaxation", p["relaxation_duration"], changes=(removal,)))
+def _spot_adhesion(parts, centers):
+    """Y(x) of spots at ``centers`` and its description."""
+    p = parts.parameters
+    adhesion_width = shapes.edge_width(p["interface_width"], 0.25, parts.cell.diffusion)
+    field = p["spot_adhesion"] * shapes.spots(parts.grid, centers, p["spot_radius"],
+                                              adhesion_width)
+    return field, {"spots": len(centers), "spot_radius": p["spot_radius"],
+                   "adhesion_edge_width": adhesion_width}
+
+
+def _forces(parts):
+    """The six spots on the corners."""
+    return [ElasticFoundation(*_spot_adhesion(parts, spot_centers(parts.parameters[
+        "hexagon_edge"])))]
+
+
+def _initial_fields(parts):
+    p, grid, width = parts.parameters, parts.grid, parts.parameters["interface_width"]
+    vertices = shapes.regular_polygon_vertices(6, p["hexagon_edge"])
+    return (shapes.polygon(grid, vertices, width),
+            shapes.disk(grid, p["nucleus_radius"], width))
+
+
+def _stages(parts):
+    """Contraction, then the right-most spot fails and the cell relaxes."""
+    p = parts.parameters
+    centers = spot_centers(p["hexagon_edge"])
+    field, description = _spot_adhesion(parts, centers[1:])
+    description = {"spots": description["spots"], "removed_spot": list(centers[0]),
+                   "spot_radius": description["spot_radius"],
+                   "adhesion_edge_width": description["adhesion_edge_width"]}
+    removal = ReplaceAdhesion(field, description)
+    return (Stage("contraction", p["contraction_duration"]),
+            Stage("relaxation", p["relaxation_duration"], changes=(removal,)))
+
+
+def _diagnostics(parts) -> Diagnostics:
+    model = parts.model
 
     def nucleus_mean_stress(s):
         trace = model.stress_trace(s.rho, s.psi, s.displacement)
         return float(np.sum(s.psi * 0.5 * trace) / np.sum(s.psi))
 
-    series = {
-        "mean_displacement": lambda s: diagnostics.mean_displacement(s.rho, s.displacement,
-                                                                     grid, geometry),
-        "nucleus_mean_stress": nucleus_mean_stress,
-        "cell_volume": lambda s: diagnostics.cell_volume(s.rho, grid, geometry),
-    }
-    t_end = p["contraction_duration"] + p["relaxation_duration"]
-    return Run(NAME, p, model, stepper, state, t_end, True, _postprocess,
-               title=f"Failure of a focal adhesion, E_N/E_C = {p['stiffness_ratio']:g}, "
-                     f"ξ = {p['friction']:g} nN·s/µm³",
-               diagnostics=series, diagnostic_units=DIAGNOSTIC_UNITS, stages=stages)
+    table = add_cell_diagnostics(Diagnostics(), parts)
+    table.add("nucleus_mean_stress", nucleus_mean_stress,
+              "nN/µm", "nucleus-averaged mean stress ∫ψ ½tr Σ dΩ/∫ψ dΩ")
+    return table
+
+
+def _title(p) -> str:
+    return (f"Failure of a focal adhesion, E_N/E_C = {p['stiffness_ratio']:g}, "
+            f"ξ = {p['friction']:g} nN·s/µm³")
+
+
+def adhesion_failure(**parameters) -> Run:
+    """Build the adhesion-failure run (set-up 3 of docs/model.md).
+
+    Parameters
+    ----------
+    **parameters
+        Any of ``PARAMETERS`` (``spectralcell list adhesion-failure``):
+        ``friction`` (ξ), ``stiffness_ratio`` (E_N/E_C), ``grid``, ``dt``, ...
+
+    Raises
+    ------
+    ValueError
+        For unknown names or out-of-range values, an interface width under
+        two grid spacings, a hexagon that does not fit the domain, or a
+        nucleus that is not inside the hexagon.
+    """
+    return SPEC(**parameters)
 
 
 def _postprocess(run: Run, state, history, elapsed) -> xr.Dataset:
     model = run.model
     ds = io.field_dataset(state, model)
     time = np.asarray(history.time)
-    ds = ds.assign_coords(time=("time", time, {"units": "s", "long_name": "time"}))
+    ds = time_coordinate(ds, history)
     starts = list(getattr(run, "stage_starts", []))
     mean = np.asarray(history.diagnostics.get("mean_displacement", []), dtype=float)
     stress = np.asarray(history.diagnostics.get("nucleus_mean_stress", []), dtype=float)
@@ -191,7 +203,7 @@ def _postprocess(run: Run, state, history, elapsed) -> xr.Dataset:
                                         "coefficient of determination of the fit")
             scalars["fit_window"] = (window, "s", "the fit covers [0, fit_window] after the "
                                                   "removal (99 % of the final change)")
-    return complete_dataset(ds, run, history, elapsed, scalars, DIAGNOSTIC_UNITS)
+    return complete_dataset(ds, run, history, elapsed, scalars)
 
 
 # -- the figure ----------------------------------------------------------------------
@@ -291,3 +303,13 @@ def variable_axes(dataset, name, ax):
     if name == "mean_displacement_change" and "relaxation_time" in dataset:
         return relaxation_curve(dataset, ax=ax)
     return None
+
+
+SPEC = SetupSpec(
+    name=NAME,
+    summary="set-up 3 of the model: hexagon on six adhesion spots; one spot fails, "
+            "Kelvin–Voigt relaxation",
+    parameters=PARAMETERS, layout=_layout, forces=_forces, initial_fields=_initial_fields,
+    stages=_stages, diagnostics=_diagnostics, postprocess=_postprocess, title=_title,
+    stage_long_name="protocol stage: 0 contraction, 1 relaxation after the removal",
+    figure=figure)

@@ -1,4 +1,4 @@
-"""Set-up 2 of MODEL.md: a cell on a rectangular adhesion pattern.
+"""Set-up 2 of docs/model.md: a cell on a rectangular adhesion pattern.
 
 A 30 × 15 µm rectangle with a circular nucleus (R_N = 5 µm, centred or
 shifted along x) adheres only through four spots (radius 1.15 µm,
@@ -18,24 +18,23 @@ from .. import diagnostics, io, shapes
 from ..forces import ElasticFoundation
 from ..geometry import PlaneStress
 from ..grid import Grid
-from ..model import Model
-from ..stepping import Stepper
-from .base import (Parameter, Run, cell_from, check_interface_width, complete_dataset,
-                   material_parameters, numerics_from, numerics_parameters,
-                   resolve_parameters)
+from ..params import Cell
+from ..runner import Run, complete_dataset, time_coordinate
+from ..series import Diagnostics
+from .spec import (Parameter, SetupSpec, add_cell_diagnostics, check_interface_width,
+                   field_parameter, material_parameters, numerics_parameters, table)
 
 NAME = "adhesion-pattern"
 
-PARAMETERS = {p.name: p for p in (
+PARAMETERS = table(
     Parameter("stiffness_ratio", 1.0, "1", 0.0, None, low_open=True, doc="E_N/E_C"),
     Parameter("nucleus_shift", 0.0, "µm", None, None,
-              doc="shift of the nucleus centre along x (MODEL.md: 0 or 1.5 R_N = 7.5 µm)"),
-    Parameter("active_stress", 0.4, "kPa", 0.0, None, doc="σ0 (MODEL.md: σ0/E_C = 0.4)"),
+              doc="shift of the nucleus centre along x (the model: 0 or 1.5 R_N = 7.5 µm)"),
+    field_parameter(Cell, "active_stress", default=0.4,
+                    doc="σ0 (the model: σ0/E_C = 0.4)"),
     Parameter("grid", 512, "1", 16, 8192, integer=True,
-              doc="grid points along x (y has half as many; MODEL.md: 1024)"),
-    Parameter("dt", 0.01, "s", 0.0, 10.0, low_open=True,
-              doc="largest time step (adaptive steps are shorter in fast transients)"),
-    Parameter("interface_width", 0.5, "µm", 0.0, None, low_open=True, doc="w"),
+              doc="grid points along x (y has half as many; the model: 1024)"),
+    field_parameter(Cell, "interface_width", doc="w"),
     Parameter("cell_width", 30.0, "µm", 0.0, None, low_open=True, doc="initial cell length (x)"),
     Parameter("cell_height", 15.0, "µm", 0.0, None, low_open=True, doc="initial cell height (y)"),
     Parameter("nucleus_radius", 5.0, "µm", 0.0, None, low_open=True, doc="R_N"),
@@ -45,33 +44,13 @@ PARAMETERS = {p.name: p for p in (
     Parameter("t_end", 20.0, "s", 0.0, None, low_open=True,
               doc="largest simulated time (the run stops at equilibrium)"),
     *material_parameters(),
-    *numerics_parameters(2e-3, "relative force residual that ends the run"),
-)}
-
-DIAGNOSTIC_UNITS = {
-    "mean_displacement": ("µm", "cell-averaged displacement ⟨|u|⟩ = ∫ρ|u| dΩ/∫ρ dΩ"),
-    "cell_volume": ("µm²", "cell area ∫ρ dΩ"),
-}
+    *numerics_parameters(2e-3, "relative force residual that ends the run", dt=0.01),
+)
 
 
-def adhesion_pattern(**parameters) -> Run:
-    """Build the adhesion-pattern run (MODEL.md set-up 2).
-
-    Parameters
-    ----------
-    **parameters
-        Any of ``PARAMETERS`` (``spectralcell list adhesion-pattern``):
-        ``stiffness_ratio`` (E_N/E_C), ``nucleus_shift`` (µm along x),
-        ``active_stress`` (σ0, kPa), ``grid`` (points along x), ...
-
-    Raises
-    ------
-    ValueError
-        For unknown names or out-of-range values, an interface width under
-        two grid spacings, a cell that does not fit the domain, or a nucleus
-        that is not inside the cell.
-    """
-    p = resolve_parameters(NAME, PARAMETERS, parameters)
+def _layout(parts):
+    """The 2:1 domain; ValueError for a cell or nucleus that does not fit."""
+    p = parts.parameters
     if p["grid"] % 2:
         raise ValueError(f"grid = {p['grid']} must be even (the domain has grid/2 points in y)")
     length = p["domain_width"]
@@ -95,29 +74,53 @@ def adhesion_pattern(**parameters) -> Run:
                          f"|nucleus_shift| + nucleus_radius + 2 interface_width <= "
                          f"cell_width/2 = {half_width:g} µm and nucleus_radius + 2 "
                          f"interface_width <= cell_height/2 = {half_height:g} µm")
-    cell = cell_from(p)
-    numerics = numerics_from(p)
-    corners = shapes.rectangle_vertices(p["cell_width"], p["cell_height"])
-    adhesion_width = shapes.edge_width(width, 0.25, cell.diffusion)
-    adhesion = ElasticFoundation(
-        p["spot_adhesion"] * shapes.spots(grid, [tuple(c) for c in corners], p["spot_radius"],
-                                          adhesion_width),
-        {"spots": 4, "spot_radius": p["spot_radius"], "adhesion_edge_width": adhesion_width})
-    geometry = PlaneStress()
-    model = Model(grid, cell, geometry, [adhesion], numerics)
-    stepper = Stepper(model, numerics)
-    state = stepper.initial_state(
-        shapes.polygon(grid, corners, width),
-        shapes.disk(grid, p["nucleus_radius"], width, center=(p["nucleus_shift"], 0.0)))
-    series = {
-        "mean_displacement": lambda s: diagnostics.mean_displacement(s.rho, s.displacement,
-                                                                     grid, geometry),
-        "cell_volume": lambda s: diagnostics.cell_volume(s.rho, grid, geometry),
-    }
-    return Run(NAME, p, model, stepper, state, p["t_end"], True, _postprocess,
-               title=f"Cell on a rectangular adhesion pattern, E_N/E_C = "
-                     f"{p['stiffness_ratio']:g}, nucleus shift {p['nucleus_shift']:g} µm",
-               diagnostics=series, diagnostic_units=DIAGNOSTIC_UNITS)
+    parts.facts["corners"] = shapes.rectangle_vertices(p["cell_width"], p["cell_height"])
+    return grid, PlaneStress()
+
+
+def _forces(parts):
+    """The four spots on the corners."""
+    p = parts.parameters
+    adhesion_width = shapes.edge_width(p["interface_width"], 0.25, parts.cell.diffusion)
+    corners = [tuple(c) for c in parts.facts["corners"]]
+    return [ElasticFoundation(
+        p["spot_adhesion"] * shapes.spots(parts.grid, corners, p["spot_radius"], adhesion_width),
+        {"spots": 4, "spot_radius": p["spot_radius"], "adhesion_edge_width": adhesion_width})]
+
+
+def _initial_fields(parts):
+    p, grid, width = parts.parameters, parts.grid, parts.parameters["interface_width"]
+    return (shapes.polygon(grid, parts.facts["corners"], width),
+            shapes.disk(grid, p["nucleus_radius"], width, center=(p["nucleus_shift"], 0.0)))
+
+
+def _diagnostics(parts) -> Diagnostics:
+    return add_cell_diagnostics(Diagnostics(), parts)
+
+
+def _title(p) -> str:
+    return (f"Cell on a rectangular adhesion pattern, E_N/E_C = {p['stiffness_ratio']:g}, "
+            f"nucleus shift {p['nucleus_shift']:g} µm")
+
+
+def adhesion_pattern(**parameters) -> Run:
+    """Build the adhesion-pattern run (set-up 2 of docs/model.md).
+
+    Parameters
+    ----------
+    **parameters
+        Any of ``PARAMETERS`` (``spectralcell list adhesion-pattern``):
+        ``stiffness_ratio`` (E_N/E_C), ``nucleus_shift`` (µm along x),
+        ``active_stress`` (σ0, kPa), ``grid`` (points along x), ...
+
+    Raises
+    ------
+    ValueError
+        For unknown names or out-of-range values, an interface width under
+        two grid spacings, a cell that does not fit the domain, or a nucleus
+        that is not inside the cell.
+    """
+    return SPEC(**parameters)
 
 
 def _postprocess(run: Run, state, history, elapsed) -> xr.Dataset:
@@ -125,8 +128,7 @@ def _postprocess(run: Run, state, history, elapsed) -> xr.Dataset:
     grid = model.grid
     trace = model.stress_trace(state.rho, state.psi, state.displacement)
     ds = io.field_dataset(state, model, stress_trace=trace)
-    ds = ds.assign_coords(time=("time", np.asarray(history.time),
-                                {"units": "s", "long_name": "time"}))
+    ds = time_coordinate(ds, history)
     ds["stress_trace_centerline"] = ("x", diagnostics.centerline(trace, grid), {
         "units": ds["stress_trace"].attrs["units"], "long_name": "tr Σ along y = 0"})
     depths = diagnostics.invagination_depths(state.rho, grid, p["cell_width"] / 2,
@@ -134,7 +136,7 @@ def _postprocess(run: Run, state, history, elapsed) -> xr.Dataset:
     scalars = {f"invagination_depth_{edge}": (value, "µm", f"largest inward bend of the "
                                               f"{edge} edge from the line between its spots")
                for edge, value in depths.items()}
-    return complete_dataset(ds, run, history, elapsed, scalars, DIAGNOSTIC_UNITS)
+    return complete_dataset(ds, run, history, elapsed, scalars)
 
 
 # -- the figure ----------------------------------------------------------------------
@@ -188,3 +190,12 @@ def figure(dataset):
     ax.legend(fontsize=8)
     fig.suptitle(dataset.attrs.get("title", ""))
     return fig
+
+
+SPEC = SetupSpec(
+    name=NAME,
+    summary="set-up 2 of the model: rectangle on four corner spots; invaginated arcs, tr Σ "
+            "along y = 0",
+    parameters=PARAMETERS, layout=_layout, forces=_forces, initial_fields=_initial_fields,
+    diagnostics=_diagnostics, postprocess=_postprocess, title=_title,
+    figure=figure)

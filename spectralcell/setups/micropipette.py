@@ -1,4 +1,4 @@
-"""Set-up 7 of MODEL.md: micropipette aspiration of a cell with a nucleus.
+"""Set-up 7 of docs/model.md: micropipette aspiration of a cell with a nucleus.
 
 Axial symmetry only: the grid's first axis is r (mirrored), the second z;
 the pipette's axis is the z axis. A sphere (R_C = 15 µm) with a concentric
@@ -48,7 +48,7 @@ half-space (Theret, Levesque, Sato, Nerem & Wheeler, J. Biomech. Eng. 110,
 The wall factor for this finite cell has no closed form; the
 ``calibrated_wall_factor`` ζ_cal = 2π E_C ΔL_p / (3 |ΔP| R_p) is the ζ for
 which Theret's law returns E_C: for a homogeneous cell (E_N = E_C) it is the
-calibration MODEL.md asks for, and E_eff(E_N/E_C) = (3ζ_cal/2π) |ΔP| R_p /
+calibration set-up 7 of docs/model.md asks for, and E_eff(E_N/E_C) = (3ζ_cal/2π) |ΔP| R_p /
 ΔL_p with that ζ_cal is the calibrated effective modulus.
 """
 
@@ -63,34 +63,33 @@ from .. import diagnostics, io, shapes
 from ..forces import BeadAdhesion, Obstacle, Suction
 from ..geometry import make_geometry
 from ..grid import Grid
-from ..model import Model
+from ..params import Cell
 from ..protocols import SetPressure, Stage
-from ..stepping import Stepper
-from .base import (Parameter, Run, cell_from, check_interface_width, complete_dataset,
-                   numerics_from, numerics_parameters, resolve_parameters)
+from ..runner import Run, complete_dataset, time_coordinate
+from ..series import Diagnostics
+from .spec import (Parameter, SetupSpec, add_cell_diagnostics, cell_from, check_interface_width,
+                   field_parameter, material_parameters, numerics_parameters, table)
 
 NAME = "micropipette"
 
-#: MODEL.md's diffusion of the obstacle field (sets the width of the static
-#: fields' edges: walls, lumen, bead)
+#: the diffusion of the obstacle field of docs/model.md, 'Obstacles, plates
+#: and cortical tension' (sets the width of the static fields' edges: walls,
+#: lumen, bead)
 OBSTACLE_DIFFUSION = 0.625
 
-PARAMETERS = {p.name: p for p in (
+PARAMETERS = table(
     Parameter("stiffness_ratio", 1.0, "1", 0.0, None, low_open=True, doc="E_N/E_C"),
     Parameter("nucleus_volume_fraction", 0.125, "1", 0.0, 1.0, low_open=True,
-              high_open=True, doc="V_N/V_C: R_N = R_C (V_N/V_C)^(1/3) (MODEL.md: 0.125, 0.3)"),
+              high_open=True, doc="V_N/V_C: R_N = R_C (V_N/V_C)^(1/3) (the model: 0.125, 0.3)"),
     Parameter("pipette_radius_ratio", 2.0 / 3.0, "1", 0.0, 2.0, low_open=True,
-              doc="R_p/R_N, the pipette's inner radius (MODEL.md: 2/3, variant 1)"),
+              doc="R_p/R_N, the pipette's inner radius (the model: 2/3, variant 1)"),
     Parameter("pressure_ratio", 0.5, "1", 0.0, 2.0,
-              doc="|ΔP|/E_C of the suction, ΔP = −pressure_ratio·E_C (MODEL.md: 0.5, 0.75, 1)"),
+              doc="|ΔP|/E_C of the suction, ΔP = −pressure_ratio·E_C (the model: 0.5, 0.75, "
+                  "1)"),
     Parameter("bead_adhesion", 5.0, "nN/µm²", 0.0, None, doc="Y_b of the bead's spring"),
     Parameter("wall_factor", 2.1, "1", 0.0, None, low_open=True,
               doc="ζ of Theret's E = (3ζ/2π)|ΔP|R_p/ΔL_p"),
-    Parameter("cytoplasm_modulus", 1.0, "kPa", 0.0, None, low_open=True, doc="E_C"),
-    Parameter("poisson_ratio", 0.48, "1", -1.0, 0.5, low_open=True, high_open=True,
-              doc="ν_C = ν_N"),
-    Parameter("friction", 0.004, "nN·s/µm⁴", 0.0, None, low_open=True, doc="ξ"),
-    Parameter("suppression", 0.014, "nN·s/µm⁴", 0.0, None, doc="γ"),
+    *material_parameters("axisymmetric", poisson_ratio={"default": 0.48, "high_open": True}),
     Parameter("excluded_volume", 6.0, "kPa", 0.0, None, low_open=True,
               doc="α of the walls' excluded-volume force"),
     Parameter("cell_radius", 15.0, "µm", 0.0, None, low_open=True, doc="R_C"),
@@ -104,14 +103,12 @@ PARAMETERS = {p.name: p for p in (
     Parameter("domain_size", 64.0, "µm", 0.0, None, low_open=True,
               doc="side of the domain (r from −L/2 to L/2 mirrored, z from −L/2 to L/2)"),
     # 128 points over 64 µm (Δ = 0.5 µm) hold w = 1 µm: `spectralcell run
-    # micropipette` takes ~45 s on two cores; MODEL.md's w = 0.5 µm needs
+    # micropipette` takes ~45 s on two cores; the model's w = 0.5 µm needs
     # grid = 256 (~4.5 min; ΔL_p within 1 %, docs/validation.md)
     Parameter("grid", 128, "1", 16, 8192, integer=True,
-              doc="grid points per side (with interface_width = 0.5, MODEL.md: 256)"),
-    Parameter("interface_width", 1.0, "µm", 0.0, None, low_open=True,
-              doc="w (MODEL.md: 0.5 µm, with grid = 256)"),
-    Parameter("dt", 0.01, "s", 0.0, 10.0, low_open=True,
-              doc="largest time step (adaptive steps are shorter in fast transients)"),
+              doc="grid points per side (with interface_width = 0.5, the model: 256)"),
+    field_parameter(Cell, "interface_width", default=1.0,
+                    doc="w (the model: 0.5 µm, with grid = 256)"),
     Parameter("relax_duration", 20.0, "s", 0.0, None, low_open=True,
               doc="longest time of the relaxation against the walls (ends at equilibrium)"),
     Parameter("during_time", 0.05, "s", 0.0, None,
@@ -119,45 +116,12 @@ PARAMETERS = {p.name: p for p in (
     Parameter("aspirate_duration", 20.0, "s", 0.0, None, low_open=True,
               doc="longest time of the aspiration (ends at equilibrium)"),
     *numerics_parameters(1e-3, "relative force residual that ends the relax and the "
-                               "aspiration", error_tolerance=3e-5),
-)}
-
-DIAGNOSTIC_UNITS = {
-    "aspiration_length": ("µm", "aspiration length L_p: height of the tip of the ρ = ½ "
-                                "contour on the axis above the pipette's mouth z_m"),
-    "suction_force": ("nN", "axial force of the suction on the cell ∫F_p,z dV"),
-    "wall_force": ("nN", "axial force of the cell on the pipette's walls, −∫F_excl,z dV "
-                         "(positive: along +z, into the pipette)"),
-    "mean_displacement": ("µm", "cell-averaged displacement ⟨|u|⟩"),
-    "cell_volume": ("µm³", "cell volume ∫ρ dV"),
-    "stage": ("1", "protocol stage: 0 relax, 1 aspirate (until the 'during' snapshot), 2 "
-                   "aspirate to equilibrium (without the 'during' snapshot: 1 aspirate)"),
-}
+                               "aspiration", error_tolerance=3e-5, dt=0.01),
+)
 
 
-def micropipette(**parameters) -> Run:
-    """Build the micropipette-aspiration run (MODEL.md set-up 7).
-
-    Parameters
-    ----------
-    **parameters
-        Any of ``PARAMETERS`` (``spectralcell list micropipette``):
-        ``stiffness_ratio`` (E_N/E_C), ``nucleus_volume_fraction``,
-        ``pipette_radius_ratio`` (R_p/R_N), ``pressure_ratio`` (|ΔP|/E_C),
-        ``bead_adhesion`` (Y_b, nN/µm²), ``wall_factor`` (ζ), ``grid``, ...
-
-    Raises
-    ------
-    ValueError
-        For unknown names or out-of-range values, an interface width under
-        two grid spacings, a nucleus that does not lie inside the cell, a
-        pipette wider than the cell, or a cell, pipette and bead that do not
-        fit the domain.
-    """
-    p = resolve_parameters(NAME, PARAMETERS, parameters)
-    length, radius, width = p["domain_size"], p["cell_radius"], p["interface_width"]
-    grid = Grid.square(p["grid"], length)
-    check_interface_width(width, grid, p["grid"], length)
+def _pipette_radius(p, radius, width) -> tuple[float, float]:
+    """(R_N, R_p), µm; ValueError for a nucleus or a pipette that does not fit."""
     nucleus_radius = radius * p["nucleus_volume_fraction"] ** (1.0 / 3.0)
     if radius - nucleus_radius < 2 * width:
         raise ValueError(
@@ -175,13 +139,17 @@ def micropipette(**parameters) -> Run:
             f"pipette_radius_ratio = {p['pipette_radius_ratio']}: R_p = {pipette_radius:.4g} "
             f"µm must be at least 2 interface_width = {2 * width:g} µm "
             f"(pipette_radius_ratio >= {2 * width / nucleus_radius:.4g})")
-    edge = shapes.edge_width(width, OBSTACLE_DIFFUSION, 1.25)
-    if p["wall_thickness"] < 3 * edge:
-        raise ValueError(f"wall_thickness = {p['wall_thickness']} µm must be at least 3 edge "
-                         f"widths of the wall (3 w sqrt(D_o/D_ρ) = {3 * edge:.3g} µm)")
-    # the layout along z, from the bead's bottom to the tube's open top, is
-    # centred in the domain: the periodic boundary lies in the middle of the
-    # gap of 2 margins between the tube's top and the bead's (periodic) image
+    return nucleus_radius, pipette_radius
+
+
+def _heights(p, radius, width, pipette_radius) -> dict:
+    """The layout along z: the cell's centre, the mouth, the tube's top, the bead.
+
+    The layout from the bead's bottom to the tube's open top is centred in
+    the domain: the periodic boundary lies in the middle of the gap of 2
+    margins between the tube's top and the bead's (periodic) image.
+    """
+    length = p["domain_size"]
     margin = 3 * width + 0.5
     bead_bottom_local = -(radius + 2 * p["bead_radius"] - width)
     top_local = bead_bottom_local + length - 2 * margin
@@ -203,32 +171,69 @@ def micropipette(**parameters) -> Run:
         raise ValueError(f"domain_size = {length} µm is too small for cell_radius = {radius} "
                          f"µm, bead_radius = {p['bead_radius']} µm and wall_thickness = "
                          f"{p['wall_thickness']} µm: " + "; ".join(problems))
+    return {"mouth_height": mouth, "top_height": top, "bead_center": bead_center,
+            "cell_center": center}
+
+
+def _layout(parts):
+    """The square (r, z) domain in axial symmetry; the pipette's radius and
+    heights in ``parts.facts``."""
+    p = parts.parameters
+    length, radius, width = p["domain_size"], p["cell_radius"], p["interface_width"]
+    grid = Grid.square(p["grid"], length)
+    check_interface_width(width, grid, p["grid"], length)
+    nucleus_radius, pipette_radius = _pipette_radius(p, radius, width)
+    edge = shapes.edge_width(width, OBSTACLE_DIFFUSION, 1.25)
+    if p["wall_thickness"] < 3 * edge:
+        raise ValueError(f"wall_thickness = {p['wall_thickness']} µm must be at least 3 edge "
+                         f"widths of the wall (3 w sqrt(D_o/D_ρ) = {3 * edge:.3g} µm)")
+    heights = _heights(p, radius, width, pipette_radius)
     if p["during_time"] >= p["aspirate_duration"] and p["during_time"] > 0:
         raise ValueError(f"during_time = {p['during_time']} s must be below aspirate_duration "
                          f"= {p['aspirate_duration']} s (or 0: no 'during' snapshot)")
+    parts.facts.update(pipette_radius=pipette_radius, mouth_height=heights["mouth_height"],
+                       top_height=heights["top_height"], wall_thickness=p["wall_thickness"],
+                       bead_center=heights["bead_center"], cell_center=heights["cell_center"],
+                       pressure=-p["pressure_ratio"] * p["cytoplasm_modulus"],
+                       nucleus_radius=nucleus_radius, edge=edge)
+    return grid, make_geometry("axisymmetric")
 
-    cell = cell_from({**p, "active_stress": 0.0}, thickness=1.0)
-    numerics = numerics_from(p)
-    geometry = make_geometry("axisymmetric")
-    walls = Obstacle(shapes.pipette_walls(grid, pipette_radius, p["wall_thickness"], mouth,
-                                          top, edge),
-                     p["excluded_volume"], cell.saturation,
-                     description={"pipette_radius": pipette_radius, "mouth_height": mouth,
+
+def _cell(p) -> Cell:
+    return cell_from(p, active_stress=0.0, thickness=1.0)
+
+
+def _forces(parts):
+    """The pipette's walls, the suction in its lumen (off until the
+    aspiration) and the bead's spring."""
+    p, grid, facts, saturation = parts.parameters, parts.grid, parts.facts, parts.cell.saturation
+    radius, mouth, top, edge = (facts["pipette_radius"], facts["mouth_height"],
+                                facts["top_height"], facts["edge"])
+    walls = Obstacle(shapes.pipette_walls(grid, radius, p["wall_thickness"], mouth, top, edge),
+                     p["excluded_volume"], saturation,
+                     description={"pipette_radius": radius, "mouth_height": mouth,
                                   "top_height": top, "wall_thickness": p["wall_thickness"]})
-    lumen_bottom = mouth - p["lumen_depth"] * width
-    suction = Suction(shapes.pipette_lumen(grid, pipette_radius, lumen_bottom, top, edge), 0.0,
-                      cell.saturation)
-    bead = BeadAdhesion(shapes.disk(grid, p["bead_radius"], edge, center=(0.0, bead_center)),
+    lumen_bottom = mouth - p["lumen_depth"] * p["interface_width"]
+    suction = Suction(shapes.pipette_lumen(grid, radius, lumen_bottom, top, edge), 0.0,
+                      saturation)
+    bead = BeadAdhesion(shapes.disk(grid, p["bead_radius"], edge,
+                                    center=(0.0, facts["bead_center"])),
                         p["bead_adhesion"], grid,
                         description={"bead_radius": p["bead_radius"],
-                                     "bead_center": bead_center})
-    model = Model(grid, cell, geometry, [walls, suction, bead], numerics)
-    stepper = Stepper(model, numerics)
-    rho = shapes.disk(grid, radius, width, center=(0.0, center))
-    state = stepper.initial_state(rho, shapes.disk(grid, nucleus_radius, width,
-                                                   center=(0.0, center)))
+                                     "bead_center": facts["bead_center"]})
+    return [walls, suction, bead]
 
-    pressure = -p["pressure_ratio"] * p["cytoplasm_modulus"]
+
+def _initial_fields(parts):
+    p, grid, center = parts.parameters, parts.grid, (0.0, parts.facts["cell_center"])
+    width = p["interface_width"]
+    return (shapes.disk(grid, p["cell_radius"], width, center=center),
+            shapes.disk(grid, parts.facts["nucleus_radius"], width, center=center))
+
+
+def _stages(parts) -> tuple:
+    """Relax, aspirate (until the 'during' snapshot), aspirate to equilibrium."""
+    p, pressure = parts.parameters, parts.facts["pressure"]
     stages = [Stage("relax", p["relax_duration"], True)]
     if p["during_time"] > 0:
         stages += [Stage("aspirate", p["during_time"], False, (SetPressure(pressure),)),
@@ -236,10 +241,15 @@ def micropipette(**parameters) -> Run:
                          True)]
     else:
         stages.append(Stage("aspirate", p["aspirate_duration"], True, (SetPressure(pressure),)))
+    return tuple(stages)
 
+
+def _diagnostics(parts) -> Diagnostics:
+    grid, geometry, model = parts.grid, parts.geometry, parts.model
+    walls, suction = parts.force(Obstacle), parts.force(Suction)
+    mouth = parts.facts["mouth_height"]
     weight = geometry.volume_weight(grid)
     column = grid.shape[1] // 2
-
     last = {}
 
     def interface(s):
@@ -250,25 +260,44 @@ def micropipette(**parameters) -> Run:
                 s.rho, None if hats is None else hats[0]))
         return last["fields"]
 
-    series = {
-        "aspiration_length": lambda s: aspiration_length(s.rho, grid, mouth, column),
-        "suction_force": lambda s: float(suction.total(interface(s), weight)[1]),
-        "wall_force": lambda s: float(walls.reaction(interface(s), weight)[1]),
-        "mean_displacement": lambda s: diagnostics.mean_displacement(s.rho, s.displacement,
-                                                                     grid, geometry),
-        "cell_volume": lambda s: diagnostics.cell_volume(s.rho, grid, geometry),
-    }
-    t_end = sum(stage.duration for stage in stages)
-    run = Run(NAME, p, model, stepper, state, t_end, True, postprocess,
-              title=f"Micropipette aspiration, |ΔP|/E_C = {p['pressure_ratio']:g}, E_N/E_C = "
-                    f"{p['stiffness_ratio']:g}, V_N/V_C = {p['nucleus_volume_fraction']:g}, "
-                    f"R_p/R_N = {p['pipette_radius_ratio']:.3g}",
-              diagnostics=series, diagnostic_units=dict(DIAGNOSTIC_UNITS), stages=tuple(stages))
-    run.pipette = {"pipette_radius": pipette_radius, "mouth_height": mouth, "top_height": top,
-                   "wall_thickness": p["wall_thickness"], "bead_center": bead_center,
-                   "cell_center": center,
-                   "pressure": pressure}
-    return run
+    table = Diagnostics()
+    table.add("aspiration_length", lambda s: aspiration_length(s.rho, grid, mouth, column),
+              "µm", "aspiration length L_p: height of the tip of the ρ = ½ contour on the "
+                    "axis above the pipette's mouth z_m")
+    table.add("suction_force", lambda s: float(suction.total(interface(s), weight)[1]),
+              "nN", "axial force of the suction on the cell ∫F_p,z dV")
+    table.add("wall_force", lambda s: float(walls.reaction(interface(s), weight)[1]),
+              "nN", "axial force of the cell on the pipette's walls, −∫F_excl,z dV "
+                    "(positive: along +z, into the pipette)")
+    return add_cell_diagnostics(table, parts)
+
+
+def _title(p) -> str:
+    return (f"Micropipette aspiration, |ΔP|/E_C = {p['pressure_ratio']:g}, E_N/E_C = "
+            f"{p['stiffness_ratio']:g}, V_N/V_C = {p['nucleus_volume_fraction']:g}, "
+            f"R_p/R_N = {p['pipette_radius_ratio']:.3g}")
+
+
+def micropipette(**parameters) -> Run:
+    """Build the micropipette-aspiration run (set-up 7 of docs/model.md).
+
+    Parameters
+    ----------
+    **parameters
+        Any of ``PARAMETERS`` (``spectralcell list micropipette``):
+        ``stiffness_ratio`` (E_N/E_C), ``nucleus_volume_fraction``,
+        ``pipette_radius_ratio`` (R_p/R_N), ``pressure_ratio`` (|ΔP|/E_C),
+        ``bead_adhesion`` (Y_b, nN/µm²), ``wall_factor`` (ζ), ``grid``, ...
+
+    Raises
+    ------
+    ValueError
+        For unknown names or out-of-range values, an interface width under
+        two grid spacings, a nucleus that does not lie inside the cell, a
+        pipette wider than the cell, or a cell, pipette and bead that do not
+        fit the domain.
+    """
+    return SPEC(**parameters)
 
 
 def aspiration_length(rho, grid, mouth_height, column=None):
@@ -312,10 +341,8 @@ def postprocess(run: Run, state, history, elapsed) -> xr.Dataset:
     stage), and the scalars of the aspiration (L_p before and after, ΔL_p,
     Theret's E_eff with ζ = ``wall_factor``, the calibrated ζ)."""
     p = run.parameters
-    geometry = run.pipette
-    ds = io.field_dataset(state, run.model)
-    time = np.asarray(history.time, dtype=float)
-    ds = ds.assign_coords(time=("time", time, {"units": "s", "long_name": "time"}))
+    geometry = run.facts
+    ds = time_coordinate(io.field_dataset(state, run.model), history)
     stage = np.asarray(history.diagnostics.get("stage", []), dtype=float)
     length = np.asarray(history.diagnostics.get("aspiration_length", []), dtype=float)
     relaxed = np.nonzero(stage == 0)[0]
@@ -363,7 +390,7 @@ def postprocess(run: Run, state, history, elapsed) -> xr.Dataset:
         "relax_converged": (int(bool(converged[0])) if converged else 0, "1",
                             "1 if the relax stage ended at equilibrium"),
     }
-    ds = complete_dataset(ds, run, history, elapsed, scalars, run.diagnostic_units)
+    ds = complete_dataset(ds, run, history, elapsed, scalars)
     if "stage" in ds:
         ds["stage"].attrs["stage_names"] = "; ".join(s.name for s in run.stage_list())
     return ds
@@ -482,3 +509,15 @@ def figure(dataset):
                       f"{float(dataset['calibrated_wall_factor']):.4g}", fontsize=9)
     fig.suptitle(dataset.attrs.get("title", ""))
     return fig
+
+
+SPEC = SetupSpec(
+    name=NAME,
+    summary="set-up 7 of the model: micropipette aspiration of a sphere held by a bead; "
+            "aspiration length and Theret's modulus",
+    parameters=PARAMETERS, layout=_layout, cell=_cell, forces=_forces,
+    initial_fields=_initial_fields, stages=_stages, diagnostics=_diagnostics,
+    postprocess=postprocess, title=_title,
+    stage_long_name="protocol stage: 0 relax, 1 aspirate (until the 'during' snapshot), 2 "
+                    "aspirate to equilibrium (without the 'during' snapshot: 1 aspirate)",
+    figure=figure)

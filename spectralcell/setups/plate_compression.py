@@ -1,4 +1,4 @@
-"""Set-up 4 of MODEL.md: a cell compressed between two parallel plates.
+"""Set-up 4 of docs/model.md: a cell compressed between two parallel plates.
 
 A round cell (R_C = 12.5 µm) with a concentric nucleus lies between two
 rigid plates normal to the second grid axis (z in axial symmetry, y in
@@ -13,8 +13,8 @@ length F/L is kept and F = (F/L)·L with L = 4/3 R_C, the length of the
 cylinder with the sphere's volume). Shape: ``sphere`` (a disk of radius
 R_C on the grid) or ``pancake``, a flattened cell of the sphere's volume:
 an ellipse of semi-axes a = 2^(1/3) R_C (in the plane of the plates) and
-c = 2^(−2/3) R_C (between them) on a domain twice as wide as high (MODEL.md:
-512 × 256).
+c = 2^(−2/3) R_C (between them) on a domain twice as wide as high (the
+model: 512 × 256).
 
 Outputs: ``plate_force(compression)`` with compression = δ/(2R_C) at the
 equilibrium that ends each step, δ = H₀ − H, H the height of the cell (its
@@ -24,7 +24,7 @@ excluded-volume force, so the cell's surface is not exactly at the plates'
 faces h: it is touched before the faces reach it and sinks a little into
 them; the cell's own height is what a rigid plate would set.
 ``plate_face(compression)`` keeps h. With cortical tension (``surface_tension``
-> 0, MODEL.md set-up 5) the cell first relaxes under it, H₀ is its relaxed
+> 0, set-up 5 of docs/model.md) the cell first relaxes under it, H₀ is its relaxed
 height 2r_C and the compression is δ/(2r_C). The contact law is fitted for δ/(2R_C)
 >= ``fit_from``: in axial symmetry Hertz's F = (sqrt(2R) E'/3) δ^{3/2}
 (R = R_C; for the pancake the radius of curvature of its poles, a²/c),
@@ -46,18 +46,20 @@ from ..fits import fit_cylinder, fit_hertz
 from ..forces import CorticalTension, Plates
 from ..geometry import make_geometry
 from ..grid import Grid
-from ..model import Model
+from ..params import Cell
 from ..protocols import Stage, quasi_static_stages
-from ..stepping import Stepper
-from .base import (Parameter, Run, cell_from, check_interface_width, complete_dataset,
-                   numerics_from, numerics_parameters, resolve_parameters)
+from ..runner import Run, complete_dataset, time_coordinate
+from ..series import Diagnostics
+from .spec import (Parameter, SetupSpec, add_cell_diagnostics, cell_from, check_interface_width,
+                   field_parameter, material_parameters, numerics_parameters, table)
 
 NAME = "plate-compression"
 
-#: MODEL.md's diffusion of the obstacle field (sets the width of its edge)
+#: the diffusion of the obstacle field of docs/model.md, 'Obstacles, plates
+#: and cortical tension' (sets the width of its edge)
 OBSTACLE_DIFFUSION = 0.625
 
-PARAMETERS = {p.name: p for p in (
+PARAMETERS = table(
     Parameter("geometry", "axisymmetric", choices=("axisymmetric", "plane-strain"),
               doc="axisymmetric: a sphere; plane-strain: the cross-section of a cylinder"),
     Parameter("stiffness_ratio", 1.0, "1", 0.0, None, low_open=True, doc="E_N/E_C"),
@@ -69,20 +71,14 @@ PARAMETERS = {p.name: p for p in (
     Parameter("max_compression", 0.1, "1", 0.0, 0.5, low_open=True,
               doc="largest δ/(2R_C)"),
     Parameter("surface_tension", 0.0, "nN/µm", 0.0, None, doc="cortical tension λ_S"),
-    Parameter("cytoplasm_modulus", 1.0, "kPa", 0.0, None, low_open=True, doc="E_C"),
-    Parameter("friction", 0.004, "nN·s/µm⁴", 0.0, None, low_open=True, doc="ξ"),
+    *material_parameters("axisymmetric", poisson_ratio={"default": 0.48, "high_open": True}),
     Parameter("grid", 256, "1", 16, 8192, integer=True,
-              doc="grid points per side (MODEL.md: 512)"),
-    Parameter("dt", 0.01, "s", 0.0, 10.0, low_open=True,
-              doc="largest time step (adaptive steps are shorter in fast transients)"),
-    Parameter("poisson_ratio", 0.48, "1", -1.0, 0.5, low_open=True, high_open=True,
-              doc="ν_C = ν_N"),
+              doc="grid points per side (the model: 512)"),
     Parameter("excluded_volume", 6.0, "kPa", 0.0, None, low_open=True,
               doc="α of the plates' excluded-volume force"),
     Parameter("cell_radius", 12.5, "µm", 0.0, None, low_open=True, doc="R_C"),
     Parameter("domain_size", 50.0, "µm", 0.0, None, low_open=True, doc="side of the domain"),
-    Parameter("interface_width", 0.5, "µm", 0.0, None, low_open=True, doc="w"),
-    Parameter("suppression", 0.014, "nN·s/µm⁴", 0.0, None, doc="γ"),
+    field_parameter(Cell, "interface_width", doc="w"),
     Parameter("plate_clearance", 1.0, "µm", 0.0, None,
               doc="gap between each plate and the cell at the start"),
     Parameter("plate_step", 0.0, "µm", 0.0, None,
@@ -101,61 +97,14 @@ PARAMETERS = {p.name: p for p in (
     # and the quasi-static relaxation needs no accurate inner solve per step:
     # 0.3 of the initial residual halves the wall time (forces within 0.15 %)
     *numerics_parameters(1e-3, "relative force residual that ends each step",
-                         error_tolerance=1e-3, cg_tolerance=0.3),
-)}
-
-def _diagnostic_units(axisymmetric: bool) -> dict:
-    force = (("upper_plate_force", ("nN", "force of the cell on the upper plate, every step"))
-             if axisymmetric else
-             ("upper_plate_force_per_length", ("nN/µm", "force of the cell on the upper plate "
-                                                        "per length, every step")))
-    return {
-        "plate_position": ("µm", "distance h of each plate's face (φ_o = ½) from the centre"),
-        "cell_height": ("µm", "height H of the cell: its ρ = ½ extent between the plates "
-                              "through the centre"),
-        force[0]: force[1],
-        "mean_displacement": ("µm", "cell-averaged displacement ⟨|u|⟩"),
-        "cell_volume": (("µm³", "cell volume ∫ρ dV") if axisymmetric
-                        else ("µm²", "cell area ∫ρ dΩ (per length)")),
-        "stage": ("1", "protocol stage: the quasi-static step (compress 0, 1, …, then "
-                       "retract)"),
-    }
+                         error_tolerance=1e-3, cg_tolerance=0.3, dt=0.01),
+)
 
 
-def plate_compression(**parameters) -> Run:
-    """Build the plate-compression run (MODEL.md set-up 4).
-
-    Parameters
-    ----------
-    **parameters
-        Any of ``PARAMETERS`` (``spectralcell list plate-compression``):
-        ``geometry``, ``stiffness_ratio`` (E_N/E_C), ``nucleus_volume_fraction``,
-        ``shape``, ``max_compression`` (of 2R_C), ``surface_tension`` (λ_S),
-        ``cytoplasm_modulus`` (E_C), ``friction`` (ξ), ``grid``, ``dt``, ...
-
-    Raises
-    ------
-    ValueError
-        For unknown names or out-of-range values, an interface width under
-        two grid spacings, a cell (with the plates' travel) that does not fit
-        the domain, or plates that overlap the cell at the start.
-    """
-    p = resolve_parameters(NAME, PARAMETERS, parameters)
-    length = p["domain_size"]
-    radius = p["cell_radius"]
-    pancake = p["shape"] == "pancake"
-    if pancake:
-        if p["grid"] % 2:
-            raise ValueError(f"grid = {p['grid']} must be even for shape = 'pancake' (the "
-                             "domain has grid/2 points between the plates)")
-        grid = Grid((p["grid"] // 2, p["grid"]), (length / 2, length))
-        semi_wide, semi_high = radius * 2 ** (1 / 3), radius * 2 ** (-2 / 3)
-    else:
-        grid = Grid.square(p["grid"], length)
-        semi_wide = semi_high = radius
-    width = p["interface_width"]
+def _check_fits(p, grid, semi_wide, semi_high, start):
+    """ValueError for a cell, a nucleus or a plate step that does not fit."""
+    length, radius, width = p["domain_size"], p["cell_radius"], p["interface_width"]
     check_interface_width(width, grid, p["grid"], length)
-    start = semi_high + p["plate_clearance"]
     margin = 4 * width + 1.0
     if start + margin > grid.lengths[0] / 2 or semi_wide + 4 * width + 2.0 > length / 2:
         raise ValueError(
@@ -176,56 +125,238 @@ def plate_compression(**parameters) -> Run:
             f"plate_step = {p['plate_step']:g} µm is below a hundredth of the grid spacing "
             f"(Δz/100 = {grid.dy / 100:.4g} µm at grid = {p['grid']}): use plate_step >= "
             f"{grid.dy / 100:.4g} µm, or 0 for one grid spacing")
-    step = p["plate_step"] or grid.dy
-    lowest = semi_high - radius * p["max_compression"]
+    return nucleus_radius
+
+
+def layout(parts):
+    """The grid (square, or 2:1 for the pancake) and the geometry; the cell's
+    semi-axes, nucleus radius and the plates' start in ``parts.facts``."""
+    p = parts.parameters
+    length, radius = p["domain_size"], p["cell_radius"]
+    if p["shape"] == "pancake":
+        if p["grid"] % 2:
+            raise ValueError(f"grid = {p['grid']} must be even for shape = 'pancake' (the "
+                             "domain has grid/2 points between the plates)")
+        grid = Grid((p["grid"] // 2, p["grid"]), (length / 2, length))
+        semi_wide, semi_high = radius * 2 ** (1 / 3), radius * 2 ** (-2 / 3)
+    else:
+        grid = Grid.square(p["grid"], length)
+        semi_wide = semi_high = radius
+    start = semi_high + p["plate_clearance"]
+    nucleus_radius = _check_fits(p, grid, semi_wide, semi_high, start)
+    parts.facts.update(semi_wide=semi_wide, semi_high=semi_high, plate_start=start,
+                       nucleus_radius=nucleus_radius,
+                       # the radius of curvature at the poles
+                       contact_radius=semi_wide ** 2 / semi_high)
+    return grid, make_geometry(p["geometry"])
+
+
+def cell(p) -> Cell:
+    """The passive cell (no active stress)."""
+    return cell_from(p, active_stress=0.0, thickness=1.0)
+
+
+def forces(parts):
+    """The plates (and the cortical tension when ``surface_tension`` > 0)."""
+    p, cell_ = parts.parameters, parts.cell
+    edge = shapes.edge_width(p["interface_width"], OBSTACLE_DIFFUSION, cell_.diffusion)
+    terms = [Plates(parts.grid, parts.facts["plate_start"], edge, p["excluded_volume"],
+                    cell_.saturation)]
+    if p["surface_tension"] > 0:
+        terms.append(CorticalTension(p["surface_tension"], cell_.saturation))
+    return terms
+
+
+def initial_fields(parts):
+    """The sphere (disk) or the pancake (ellipse), clear of the plates; its
+    height H in ``parts.facts["initial_height"]``."""
+    p, grid, facts = parts.parameters, parts.grid, parts.facts
+    width = p["interface_width"]
+    rho = (shapes.ellipse(grid, facts["semi_wide"], facts["semi_high"], width)
+           if p["shape"] == "pancake" else shapes.disk(grid, p["cell_radius"], width))
+    parts.force(Plates).check_clear(rho, f"plate_clearance = {p['plate_clearance']} µm")
+    facts["initial_height"] = diagnostics.cell_height(rho, grid)
+    return rho, shapes.disk(grid, facts["nucleus_radius"], width)
+
+
+def quasi_static_gaps(parts) -> list:
+    """The plates' half gaps (µm) at the end of each compression step."""
+    p, start = parts.parameters, parts.facts["plate_start"]
+    step = p["plate_step"] or parts.grid.dy
+    lowest = parts.facts["semi_high"] - p["cell_radius"] * p["max_compression"]
     count = max(1, math.ceil((start - lowest) / step - 1e-9))
     gaps = [start - step * (i + 1) for i in range(count)]
     gaps[-1] = max(gaps[-1], lowest)
-    stages = quasi_static_stages(gaps, p["step_duration"], "compress")
-    if p["surface_tension"] > 0:
-        # MODEL.md set-up 5: relax under the tension first (plates off the cell)
-        stages = (Stage("relax", p["step_duration"], True),) + stages
-    if p["retract"]:
-        stages += quasi_static_stages(gaps[-2::-1] + [start], p["step_duration"], "retract")
+    return gaps
 
-    cell = cell_from({**p, "active_stress": 0.0}, thickness=1.0)
-    numerics = numerics_from(p)
-    geometry = make_geometry(p["geometry"])
-    edge = shapes.edge_width(width, OBSTACLE_DIFFUSION, cell.diffusion)
-    plates = Plates(grid, start, edge, p["excluded_volume"], cell.saturation)
-    forces = [plates]
-    if p["surface_tension"] > 0:
-        forces.append(CorticalTension(p["surface_tension"], cell.saturation))
-    model = Model(grid, cell, geometry, forces, numerics)
-    stepper = Stepper(model, numerics)
-    rho = (shapes.ellipse(grid, semi_wide, semi_high, width) if pancake
-           else shapes.disk(grid, radius, width))
-    plates.check_clear(rho, f"plate_clearance = {p['plate_clearance']} µm")
-    state = stepper.initial_state(rho, shapes.disk(grid, nucleus_radius, width))
+
+def tension_stages(parts) -> tuple:
+    """With cortical tension: relax under it first (set-up 5 of docs/model.md,
+    the plates off the cell)."""
+    p = parts.parameters
+    return (Stage("relax", p["step_duration"], True),) if p["surface_tension"] > 0 else ()
+
+
+def stages(parts) -> tuple:
+    """(Relax,) compress step by step (, retract the same way)."""
+    p = parts.parameters
+    gaps = quasi_static_gaps(parts)
+    programme = tension_stages(parts) + quasi_static_stages(gaps, p["step_duration"],
+                                                            "compress")
+    if p["retract"]:
+        programme += quasi_static_stages(gaps[-2::-1] + [parts.facts["plate_start"]],
+                                         p["step_duration"], "retract")
+    return programme
+
+
+def diagnostics_of(parts) -> Diagnostics:
+    """Plate position, plate force (per length in plane strain), cell height,
+    ⟨|u|⟩ and volume, every step."""
+    grid, geometry, model = parts.grid, parts.geometry, parts.model
+    plates = parts.force(Plates)
     weight = geometry.volume_weight(grid)
-    units = _diagnostic_units(geometry.axisymmetric)
-    force_name = "upper_plate_force" if geometry.axisymmetric else "upper_plate_force_per_length"
+    axisymmetric = geometry.axisymmetric
 
     def plate_force(s):
         return plates.plate_force(model.interface_fields(
             s.rho, None if s.phase_hats is None else s.phase_hats[0]), weight)
 
-    series = {
-        "plate_position": lambda s: plates.half_gap,
-        force_name: plate_force,
-        "cell_height": lambda s: diagnostics.cell_height(s.rho, grid),
-        "mean_displacement": lambda s: diagnostics.mean_displacement(s.rho, s.displacement,
-                                                                     grid, geometry),
-        "cell_volume": lambda s: diagnostics.cell_volume(s.rho, grid, geometry),
-    }
-    t_end = p["step_duration"] * len(stages)
-    run = Run(NAME, p, model, stepper, state, t_end, True, postprocess,
-              title=f"Plate compression ({p['geometry']}, {p['shape']}), E_N/E_C = "
-                    f"{p['stiffness_ratio']:g}, V_N/V_C = {p['nucleus_volume_fraction']:g}",
-              diagnostics=series, diagnostic_units=units, stages=stages)
-    run.initial_height = diagnostics.cell_height(rho, grid)
-    run.contact_radius = semi_wide ** 2 / semi_high   # radius of curvature at the poles
-    return run
+    table = Diagnostics()
+    table.add("plate_position", lambda s: plates.half_gap,
+              "µm", "distance h of each plate's face (φ_o = ½) from the centre")
+    if axisymmetric:
+        table.add("upper_plate_force", plate_force,
+                  "nN", "force of the cell on the upper plate, every step")
+    else:
+        table.add("upper_plate_force_per_length", plate_force,
+                  "nN/µm", "force of the cell on the upper plate per length, every step")
+    table.add("cell_height", lambda s: diagnostics.cell_height(s.rho, grid),
+              "µm", "height H of the cell: its ρ = ½ extent between the plates through the "
+                    "centre")
+    return add_cell_diagnostics(table, parts)
+
+
+STAGE_LONG_NAME = "protocol stage: the quasi-static step (compress 0, 1, …, then retract)"
+
+
+def _title(p) -> str:
+    return (f"Plate compression ({p['geometry']}, {p['shape']}), E_N/E_C = "
+            f"{p['stiffness_ratio']:g}, V_N/V_C = {p['nucleus_volume_fraction']:g}")
+
+
+def plate_compression(**parameters) -> Run:
+    """Build the plate-compression run (set-up 4 of docs/model.md).
+
+    Parameters
+    ----------
+    **parameters
+        Any of ``PARAMETERS`` (``spectralcell list plate-compression``):
+        ``geometry``, ``stiffness_ratio`` (E_N/E_C), ``nucleus_volume_fraction``,
+        ``shape``, ``max_compression`` (of 2R_C), ``surface_tension`` (λ_S),
+        ``cytoplasm_modulus`` (E_C), ``friction`` (ξ), ``grid``, ``dt``, ...
+
+    Raises
+    ------
+    ValueError
+        For unknown names or out-of-range values, an interface width under
+        two grid spacings, a cell (with the plates' travel) that does not fit
+        the domain, or plates that overlap the cell at the start.
+    """
+    return SPEC(**parameters)
+
+
+# -- the post-processing ----------------------------------------------------------
+
+
+def _plate_forces(ds, run, history):
+    """(force, force per length or None) of every record, nN (and nN/µm);
+    in plane strain ``upper_plate_force`` = (F/L)·L is added to ``ds``."""
+    records = history.diagnostics
+    if run.model.geometry.axisymmetric:
+        return np.asarray(records.get("upper_plate_force", []), dtype=float), None
+    per_length = np.asarray(records.get("upper_plate_force_per_length", []), dtype=float)
+    force = per_length * (4.0 / 3.0 * run.parameters["cell_radius"])
+    ds["upper_plate_force"] = ("time", force, {
+        "units": "nN", "long_name": "force of the cell on the upper plate, (F/L)·L with "
+                                    "L = 4/3 R_C, every step"})
+    return force, per_length
+
+
+def _stage_ends(run, stage):
+    """(record index, name) of the last record of each stage that recorded one."""
+    ends, names = [], []
+    for index, current in enumerate(run.stage_list()):
+        records = np.nonzero(stage == index)[0]
+        if records.size:
+            ends.append(records[-1])
+            names.append(current.name)
+    return np.asarray(ends, dtype=int), names
+
+
+def _curve(ds, run, ends, names, compression, position, force, per_length):
+    """The force–compression curve (loading, and retraction) on its own dims."""
+    tension = run.parameters["surface_tension"] > 0
+    axisymmetric = run.model.geometry.axisymmetric
+    converged = list(getattr(run, "stage_converged", []))
+    ok = np.array([converged[i] if i < len(converged) else False
+                   for i in range(ends.size)], dtype=int)
+    loading = np.array([name.startswith("compress") for name in names], dtype=bool)
+    unloading = np.array([name.startswith("retract") for name in names], dtype=bool)
+    for label, mask in (("", loading), ("retraction_", unloading)):
+        if not mask.any():
+            continue
+        dim = f"{label}compression"
+        ds = ds.assign_coords({dim: (dim, compression[mask], {
+            "units": "1", "long_name": ("compression δ/(2r_C), δ = H₀ − H, 2r_C = H₀ the "
+                                        "diameter relaxed under tension" if tension else
+                                        "compression δ/(2R_C), δ = H₀ − H") +
+                                       f", at the end of each "
+                                       f"{'retraction ' if label else ''}step"})})
+        ds = ds.assign_coords({f"{label}plate_face": (dim, position[ends][mask], {
+            "units": "µm", "long_name": "distance h of each plate's face from the centre"})})
+        ds[f"{label}plate_force"] = (dim, force[ends][mask], {
+            "units": "nN", "long_name": "plate force at equilibrium"
+                                        + ("" if axisymmetric else ", (F/L)·L")})
+        if per_length is not None:
+            ds[f"{label}plate_force_per_length"] = (dim, per_length[ends][mask], {
+                "units": "nN/µm", "long_name": "plate force per length at equilibrium"})
+        ds[f"{label}step_converged"] = (dim, ok[mask], {
+            "units": "1", "long_name": "1 if the step ended at equilibrium"})
+    return ds, loading
+
+
+def _contact_fit(ds, run, delta, force, per_length, keep, contact_radius, scalars):
+    """Fit Hertz's law (axial symmetry) or the cylinder law (plane strain)."""
+    p = run.parameters
+    axisymmetric = run.model.geometry.axisymmetric
+    try:
+        if axisymmetric:
+            fit = fit_hertz(delta[keep], force[keep], contact_radius, p["poisson_ratio"])
+        else:
+            fit = fit_cylinder(delta[keep], per_length[keep], p["poisson_ratio"])
+    except (ValueError, RuntimeError) as error:
+        ds.attrs["contact_fit"] = f"failed: {error}"
+        return
+    if axisymmetric:
+        ds.attrs["contact_fit"] = (f"Hertz: F = (sqrt(2R) E'/3) δ^(3/2), R = "
+                                   f"{contact_radius:.4g} µm, E_eff = E'(1 − ν²)")
+        scalars["contact_radius"] = (contact_radius, "µm", "R of the Hertz law (radius of "
+                                                           "curvature of the cell's poles)")
+        scalars["log_slope"] = (fit["log_slope"], "1",
+                                "slope of log F against log δ in the fit range")
+        scalars["log_slope_error"] = (fit["log_slope_error"], "1",
+                                      "standard error of the slope")
+    else:
+        ds.attrs["contact_fit"] = ("plane-strain cylinder: δ = a (F/L) ln(B/sqrt(F/L)), "
+                                   "E_eff = 4(1 − ν²)/(π a)")
+        scalars["contact_law_scale"] = (fit["scale"], "(nN/µm)^½", "B of the cylinder law")
+    scalars.update({
+        "effective_modulus": (fit["effective_modulus"], "kPa", "E_eff of the contact-law fit"),
+        "effective_modulus_error": (fit["effective_modulus_error"], "kPa",
+                                    "standard error of E_eff"),
+        "fit_r_squared": (fit["r_squared"], "1", "R² of the fit"),
+        "fit_points": (int(keep.sum()), "1", "compression steps in the fit"),
+    })
 
 
 def postprocess(run: Run, state, history, elapsed, curve: bool = True) -> xr.Dataset:
@@ -233,112 +364,33 @@ def postprocess(run: Run, state, history, elapsed, curve: bool = True) -> xr.Dat
     curve at the end of each quasi-static step and its contact-law fit
     (``curve=False``: fields, scalars and time series only, for runs whose
     plates do not move in steps)."""
-    p = run.parameters
+    p, facts = run.parameters, run.facts
     radius = p["cell_radius"]
-    axisymmetric = run.model.geometry.axisymmetric
-    length = 4.0 / 3.0 * radius
-    units = run.diagnostic_units
-    ds = io.field_dataset(state, run.model)
-    time = np.asarray(history.time, dtype=float)
-    ds = ds.assign_coords(time=("time", time, {"units": "s", "long_name": "time"}))
+    ds = time_coordinate(io.field_dataset(state, run.model), history)
     stage = np.asarray(history.diagnostics.get("stage", []), dtype=float)
     position = np.asarray(history.diagnostics.get("plate_position", []), dtype=float)
     height = np.asarray(history.diagnostics.get("cell_height", []), dtype=float)
-    if axisymmetric:
-        force = np.asarray(history.diagnostics.get("upper_plate_force", []), dtype=float)
-        per_length = None
-    else:
-        per_length = np.asarray(history.diagnostics.get("upper_plate_force_per_length", []),
-                                dtype=float)
-        force = per_length * length
-        ds["upper_plate_force"] = ("time", force, {
-            "units": "nN", "long_name": "force of the cell on the upper plate, (F/L)·L with "
-                                        "L = 4/3 R_C, every step"})
-    stages = run.stage_list()
-    converged = list(getattr(run, "stage_converged", []))
-    ends, names = [], []
-    for index, current in enumerate(stages):
-        records = np.nonzero(stage == index)[0]
-        if records.size:
-            ends.append(records[-1])
-            names.append(current.name)
-    ends = np.asarray(ends, dtype=int)
-    loading = np.array([name.startswith("compress") for name in names], dtype=bool)
-    unloading = np.array([name.startswith("retract") for name in names], dtype=bool)
+    force, per_length = _plate_forces(ds, run, history)
+    ends, names = _stage_ends(run, stage)
     relaxed = [i for i, name in enumerate(names) if name == "relax"]
-    tension = p["surface_tension"] > 0
     # H₀: the initial height, or with cortical tension the height relaxed under it
-    start_height = height[ends[relaxed[0]]] if relaxed else run.initial_height
-    diameter = start_height if tension else 2.0 * radius
-    contact_radius = run.contact_radius * (start_height / run.initial_height)
+    start_height = height[ends[relaxed[0]]] if relaxed else facts["initial_height"]
+    diameter = start_height if p["surface_tension"] > 0 else 2.0 * radius
+    contact_radius = facts["contact_radius"] * (start_height / facts["initial_height"])
     scalars = {"initial_height": (start_height, "µm",
                                   "height H₀ of the cell before the plates touch it (with "
                                   "cortical tension: relaxed under it)")}
-    if not axisymmetric:
-        scalars["cylinder_length"] = (length, "µm", "L = 4/3 R_C, the length of the "
-                                                    "cylinder with the volume of the sphere")
+    if not run.model.geometry.axisymmetric:
+        scalars["cylinder_length"] = (4.0 / 3.0 * radius, "µm", "L = 4/3 R_C, the length of "
+                                      "the cylinder with the volume of the sphere")
     if curve and ends.size:
         # δ/(2R_C), δ = H₀ − H (with tension δ/(2r_C), 2r_C = H₀ the relaxed diameter)
         compression = (start_height - height[ends]) / diameter
-        ok = np.array([converged[i] if i < len(converged) else False
-                       for i in range(ends.size)], dtype=int)
-        for label, mask in (("", loading), ("retraction_", unloading)):
-            if not mask.any():
-                continue
-            dim = f"{label}compression"
-            ds = ds.assign_coords({dim: (dim, compression[mask], {
-                "units": "1", "long_name": ("compression δ/(2r_C), δ = H₀ − H, 2r_C = H₀ the "
-                                            "diameter relaxed under tension" if tension else
-                                            "compression δ/(2R_C), δ = H₀ − H") +
-                                           f", at the end of each "
-                                           f"{'retraction ' if label else ''}step"})})
-            ds = ds.assign_coords({f"{label}plate_face": (dim, position[ends][mask], {
-                "units": "µm", "long_name": "distance h of each plate's face from the "
-                                            "centre"})})
-            ds[f"{label}plate_force"] = (dim, force[ends][mask], {
-                "units": "nN", "long_name": "plate force at equilibrium"
-                                            + ("" if axisymmetric else ", (F/L)·L")})
-            if per_length is not None:
-                ds[f"{label}plate_force_per_length"] = (dim, per_length[ends][mask], {
-                    "units": "nN/µm", "long_name": "plate force per length at equilibrium"})
-            ds[f"{label}step_converged"] = (dim, ok[mask], {
-                "units": "1", "long_name": "1 if the step ended at equilibrium"})
-        delta = diameter * compression[loading]
-        keep = compression[loading] >= p["fit_from"]
-        try:
-            if axisymmetric:
-                fit = fit_hertz(delta[keep], force[ends][loading][keep], contact_radius,
-                                p["poisson_ratio"])
-            else:
-                fit = fit_cylinder(delta[keep], per_length[ends][loading][keep],
-                                   p["poisson_ratio"])
-        except (ValueError, RuntimeError) as error:
-            ds.attrs["contact_fit"] = f"failed: {error}"
-        else:
-            if axisymmetric:
-                ds.attrs["contact_fit"] = (f"Hertz: F = (sqrt(2R) E'/3) δ^(3/2), R = "
-                                           f"{contact_radius:.4g} µm, E_eff = E'(1 − ν²)")
-                scalars["contact_radius"] = (contact_radius, "µm",
-                                             "R of the Hertz law (radius of curvature of "
-                                             "the cell's poles)")
-                scalars["log_slope"] = (fit["log_slope"], "1",
-                                        "slope of log F against log δ in the fit range")
-                scalars["log_slope_error"] = (fit["log_slope_error"], "1",
-                                              "standard error of the slope")
-            else:
-                ds.attrs["contact_fit"] = ("plane-strain cylinder: δ = a (F/L) "
-                                           "ln(B/sqrt(F/L)), E_eff = 4(1 − ν²)/(π a)")
-                scalars["contact_law_scale"] = (fit["scale"], "(nN/µm)^½",
-                                                "B of the cylinder law")
-            scalars.update({
-                "effective_modulus": (fit["effective_modulus"], "kPa",
-                                      "E_eff of the contact-law fit"),
-                "effective_modulus_error": (fit["effective_modulus_error"], "kPa",
-                                            "standard error of E_eff"),
-                "fit_r_squared": (fit["r_squared"], "1", "R² of the fit"),
-                "fit_points": (int(keep.sum()), "1", "compression steps in the fit"),
-            })
-    return complete_dataset(ds, run, history, elapsed, scalars, units)
+        ds, loading = _curve(ds, run, ends, names, compression, position, force, per_length)
+        _contact_fit(ds, run, diameter * compression[loading], force[ends][loading],
+                     None if per_length is None else per_length[ends][loading],
+                     compression[loading] >= p["fit_from"], contact_radius, scalars)
+    return complete_dataset(ds, run, history, elapsed, scalars)
 
 
 # -- the figure ----------------------------------------------------------------------
@@ -472,3 +524,14 @@ def variable_axes(dataset, name, ax):
     if name == "plate_force" and "compression" in dataset[name].dims:
         return force_compression(dataset, ax=ax)
     return None
+
+
+SPEC = SetupSpec(
+    name=NAME,
+    summary="set-up 4 of the model: cell between two plates, quasi-static force–compression "
+            "curve and contact-law fit",
+    parameters=PARAMETERS, layout=layout, cell=cell, forces=forces,
+    initial_fields=initial_fields, stages=stages, diagnostics=diagnostics_of,
+    postprocess=postprocess, title=_title, stage_long_name=STAGE_LONG_NAME,
+    t_end=lambda parts: parts.parameters["step_duration"] * len(parts.stages),
+    figure=figure)

@@ -1,4 +1,4 @@
-"""Set-up 6 of MODEL.md, compression mode: the sphere of set-up 4 between
+"""Set-up 6 of docs/model.md, compression mode: the sphere of set-up 4 between
 plates that move together at a constant velocity.
 
 The cell, the plates and the numerics are those of ``plate-compression``
@@ -20,10 +20,10 @@ coordinate ``compression(time)`` = δ/(2R_C), δ = H₀ − H(t) (v > 0; for
 v = 0, ``plate_force(compression)`` and the Hertz or cylinder fit of
 plate-compression), and ``force_at_compression_limit``: the plate force at
 the last time (v = 0: the last equilibrium) with δ/(2R_C) ≤
-``compression_limit`` (MODEL.md: 0.05), with that compression in
+``compression_limit`` (the model: 0.05), with that compression in
 ``compression_at_limit``.
 
-With ``mode = "relaxation"`` the run is MODEL.md's relaxation experiment
+With ``mode = "relaxation"`` the run is the relaxation experiment of set-up 6
 instead: the plates close quasi-statically (one grid spacing at a time, to
 equilibrium, as plate-compression) to δ = ``max_compression``·2R_C
 (default 0.1), are removed at once (:class:`~spectralcell.protocols.RemovePlates`),
@@ -54,12 +54,12 @@ the removal) with their R², ``relaxation_time`` τ_R the mean of the two,
   ``RELAXATION_CG_TOLERANCE`` (10⁻³, or ``cg_tolerance`` if that is
   smaller; the default 3·10⁻² of the other runs leaves a drift of 1–2 %),
   and then it is about 4·10⁻⁴;
-* ``strain_dissipation_balance_error``, MODEL.md's E_ε + D = E_0 taken
+* ``strain_dissipation_balance_error``, the model's E_ε + D = E_0 taken
   literally: max |E_ε + D − E_0|/E_0. It misses E_γ(0) and W, which are
   diffuse-interface effects: the compressed cell's displacement reaches
   beyond its ρ = ½ contour into the interface's tail, where the weak
   springs (the length sqrt(h(ρ)E/γ) over which they hold u is microns
-  even where h(ρ) is 10⁻²) store 16–23 % of E_ε at MODEL.md's γ, and the
+  even where h(ρ) is 10⁻²) store 16–23 % of E_ε at the model's γ, and the
   interface moves while strained (W, 1–2 %). docs/validation.md has the
   numbers.
 
@@ -73,15 +73,18 @@ import dataclasses
 import numpy as np
 
 from ..fits import fit_exponential_decay, fit_kelvin_voigt
+from ..forces import Plates
 from ..model import interpolation
-from ..protocols import PlateVelocity, RemovePlates, Stage, plates_of
+from ..protocols import PlateVelocity, RemovePlates, Stage
+from ..runner import Run, add_scalars
+from ..series import Diagnostics
 from . import plate_compression as _plates
-from .base import Parameter, Run, resolve_parameters
+from .spec import Parameter, SetupSpec, numerics_from
 
 NAME = "viscoelastic-compression"
 
 #: plate-compression's parameters that do not apply here: the sphere only
-#: (MODEL.md set-up 6), no retraction
+#: (set-up 6 of docs/model.md), no retraction
 _NOT_HERE = ("shape", "retract")
 
 PARAMETERS = {
@@ -94,7 +97,7 @@ PARAMETERS = {
                                       "are removed"),
     "plate_velocity": Parameter("plate_velocity", 0.5, "µm/s", 0.0, None,
                                 doc="speed of each plate towards the centre (0: "
-                                    "quasi-static steps; MODEL.md: 0.5 to 2.5; not used "
+                                    "quasi-static steps; the model: 0.5 to 2.5; not used "
                                     "in relaxation mode)"),
     "compression_limit": Parameter("compression_limit", 0.05, "1", 0.0, 0.5, low_open=True,
                                    doc="force_at_compression_limit is the force at the last "
@@ -110,66 +113,8 @@ PARAMETERS = {
     "cg_tolerance": dataclasses.replace(_plates.PARAMETERS["cg_tolerance"], default=3e-2),
 }
 
-
-def viscoelastic_compression(**parameters) -> Run:
-    """Build the viscoelastic plate-compression run (MODEL.md set-up 6).
-
-    Parameters
-    ----------
-    **parameters
-        ``plate_velocity`` (v, µm/s; 0: quasi-static), ``compression_limit``,
-        and those of plate-compression except ``shape`` and ``retract``
-        (``spectralcell list viscoelastic-compression``).
-
-    Raises
-    ------
-    ValueError
-        As plate-compression, and for a ``compression_limit`` above
-        ``max_compression``.
-    """
-    p = resolve_parameters(NAME, PARAMETERS, parameters)
-    # the relaxation mode compresses quasi-statically and does not use
-    # plate_velocity; a value set on purpose (not 0, not the default that a
-    # sweep or a rebuilt run passes along) is refused rather than ignored
-    default_velocity = PARAMETERS["plate_velocity"].default
-    if p["mode"] == "relaxation" and p["plate_velocity"] not in (0.0, default_velocity):
-        raise ValueError(f"plate_velocity = {p['plate_velocity']} µm/s with mode = "
-                         "'relaxation': the relaxation mode compresses quasi-statically "
-                         "and does not use plate_velocity; leave it out or set it to 0")
-    if p["compression_limit"] > p["max_compression"]:
-        raise ValueError(f"compression_limit = {p['compression_limit']} is above "
-                         f"max_compression = {p['max_compression']}: the plates stop "
-                         "before it")
-    run = _plates.plate_compression(**{k: v for k, v in p.items()
-                                       if k in _plates.PARAMETERS})
-    run.setup, run.parameters = NAME, p
-    velocity = 0.0 if p["mode"] == "relaxation" else p["plate_velocity"]
-    plates = plates_of(run.model)
-    if velocity > 0:
-        lowest = p["cell_radius"] * (1.0 - p["max_compression"])
-        duration = (plates.half_gap - lowest) / velocity
-        stages = (Stage("compress", duration, False, (PlateVelocity(velocity),)),)
-        if p["surface_tension"] > 0:  # relax under the tension first, as plate-compression
-            stages = (run.stages[0],) + stages
-        run.stages = stages
-        run.t_end = sum(stage.duration for stage in stages)
-        run.until_equilibrium = False
-    run.postprocess = _postprocess
-    if p["mode"] == "relaxation":
-        _add_relaxation(run, p)
-        run.title = (f"Viscoelastic relaxation ({p['geometry']}) after compression to "
-                     f"δ/(2R_C) = {p['max_compression']:g}, E_N/E_C = "
-                     f"{p['stiffness_ratio']:g}, V_N/V_C = {p['nucleus_volume_fraction']:g}")
-        return run
-    run.title = (f"Viscoelastic compression ({p['geometry']}), v = {velocity:g} µm/s, "
-                 f"E_N/E_C = {p['stiffness_ratio']:g}, "
-                 f"V_N/V_C = {p['nucleus_volume_fraction']:g}")
-    return run
-
-
 #: the stage in which the plates are taken away (relaxation mode)
 RELEASE = "release"
-
 
 #: inner-solve tolerance of the relaxation mode: the energy bookkeeping needs
 #: the step's force balance to 10⁻³ (the default 3·10⁻² left a drift of 1–2 %
@@ -177,18 +122,83 @@ RELEASE = "release"
 RELAXATION_CG_TOLERANCE = 1e-3
 
 
-def _add_relaxation(run: Run, p: dict):
-    """Append the release stage and the energy diagnostics to a quasi-static run."""
-    run.stepper.numerics = dataclasses.replace(
-        run.stepper.numerics, cg_tolerance=min(p["cg_tolerance"], RELAXATION_CG_TOLERANCE))
-    model = run.model
-    grid, geometry, cell = model.grid, model.geometry, model.cell
-    weight = geometry.volume_weight(grid)
-    friction, suppression = cell.friction, cell.suppression
-    run.stages = run.stages + (Stage(RELEASE, p["release_duration"], False,
-                                     (RemovePlates(),)),)
-    run.t_end += p["release_duration"]
+def _relaxation(p) -> bool:
+    return p["mode"] == "relaxation"
 
+
+def _velocity(p) -> float:
+    """The plates' speed, µm/s (0: quasi-static; always so in relaxation mode)."""
+    return 0.0 if _relaxation(p) else p["plate_velocity"]
+
+
+def _plate_parameters(p) -> dict:
+    """The parameters the parts are built from: plate-compression's, of a
+    sphere that is not retracted."""
+    return {**p, "shape": "sphere", "retract": 0}
+
+
+def _layout(parts):
+    """Plate-compression's layout, after the checks of this set-up."""
+    p = parts.parameters
+    # the relaxation mode compresses quasi-statically and does not use
+    # plate_velocity; a value set on purpose (not 0, not the default that a
+    # sweep or a rebuilt run passes along) is refused rather than ignored
+    default_velocity = PARAMETERS["plate_velocity"].default
+    if _relaxation(p) and p["plate_velocity"] not in (0.0, default_velocity):
+        raise ValueError(f"plate_velocity = {p['plate_velocity']} µm/s with mode = "
+                         "'relaxation': the relaxation mode compresses quasi-statically "
+                         "and does not use plate_velocity; leave it out or set it to 0")
+    if p["compression_limit"] > p["max_compression"]:
+        raise ValueError(f"compression_limit = {p['compression_limit']} is above "
+                         f"max_compression = {p['max_compression']}: the plates stop "
+                         "before it")
+    return _plates.layout(parts)
+
+
+def _numerics(p):
+    if _relaxation(p):
+        return numerics_from(p, cg_tolerance=min(p["cg_tolerance"], RELAXATION_CG_TOLERANCE))
+    return numerics_from(p)
+
+
+def _stages(parts) -> tuple:
+    """Plates at a constant velocity, or plate-compression's quasi-static
+    steps (then, in relaxation mode, the release)."""
+    p = parts.parameters
+    velocity = _velocity(p)
+    if velocity > 0:
+        lowest = p["cell_radius"] * (1.0 - p["max_compression"])
+        duration = (parts.force(Plates).half_gap - lowest) / velocity
+        return _plates.tension_stages(parts) + (
+            Stage("compress", duration, False, (PlateVelocity(velocity),)),)
+    stages = _plates.stages(parts)
+    if _relaxation(p):
+        stages += (Stage(RELEASE, p["release_duration"], False, (RemovePlates(),)),)
+    return stages
+
+
+def _t_end(parts) -> float:
+    p = parts.parameters
+    if _velocity(p) > 0:
+        return sum(stage.duration for stage in parts.stages)
+    if _relaxation(p):
+        return p["step_duration"] * (len(parts.stages) - 1) + p["release_duration"]
+    return p["step_duration"] * len(parts.stages)
+
+
+def _diagnostics(parts) -> Diagnostics:
+    table = _plates.diagnostics_of(parts)
+    return table.extended(_energy_diagnostics(parts)) if _relaxation(parts.parameters) \
+        else table
+
+
+def _energy_diagnostics(parts) -> Diagnostics:
+    """Strain energy, the step's dissipation and interface work (after the
+    removal), and the outside springs' energy, every step."""
+    model, geometry = parts.model, parts.geometry
+    weight = geometry.volume_weight(parts.grid)
+    friction, suppression = parts.cell.friction, parts.cell.suppression
+    plates = parts.force(Plates)
     last = {}
 
     def densities(s):
@@ -196,11 +206,6 @@ def _add_relaxation(run: Run, p: dict):
         if last.get("state") is not s:
             last.update(state=s, densities=model.strain_energy_densities(s.displacement))
         return last["densities"]
-
-    def strain_energy(s):
-        return model.strain_energy(s.rho, s.psi, s.displacement, densities(s))
-
-    plates = plates_of(model)
 
     def released(s):
         """True for a state made by a step taken after the plates were removed."""
@@ -225,25 +230,56 @@ def _add_relaxation(run: Run, p: dict):
         return 0.5 * suppression * float(np.sum((1.0 - interpolation(s.rho)) * u2 * weight))
 
     energy = "nN·µm" if geometry.axisymmetric else "nN·µm/µm"
-    run.diagnostics = {**run.diagnostics, "strain_energy": strain_energy,
-                       "step_dissipation": dissipation, "step_interface_work": interface_work,
-                       "suppression_energy": suppression_energy}
-    run.diagnostic_units = {
-        **run.diagnostic_units,
-        "strain_energy": (energy, "strain energy E_ε = ½∫σ:ε dV, every step"),
-        "step_dissipation": (energy, "energy dissipated by the friction in the step that "
-                                     "ends here, ξ∫|Δu/Δt|² dV Δt (after the removal)"),
-        "step_interface_work": (energy, "work of the moving interfaces on the stored energy "
-                                        "in the step that ends here, P Δt (after the "
-                                        "removal)"),
-        "suppression_energy": (energy, "energy of the outside suppression springs "
-                                       "½∫γ(1 − h(ρ))|u|² dV"),
-    }
+    table = Diagnostics()
+    table.add("strain_energy",
+              lambda s: model.strain_energy(s.rho, s.psi, s.displacement, densities(s)),
+              energy, "strain energy E_ε = ½∫σ:ε dV, every step")
+    table.add("step_dissipation", dissipation, energy,
+              "energy dissipated by the friction in the step that ends here, ξ∫|Δu/Δt|² dV "
+              "Δt (after the removal)")
+    table.add("step_interface_work", interface_work, energy,
+              "work of the moving interfaces on the stored energy in the step that ends "
+              "here, P Δt (after the removal)")
+    table.add("suppression_energy", suppression_energy, energy,
+              "energy of the outside suppression springs ½∫γ(1 − h(ρ))|u|² dV")
+    return table
+
+
+def _title(p) -> str:
+    if _relaxation(p):
+        return (f"Viscoelastic relaxation ({p['geometry']}) after compression to "
+                f"δ/(2R_C) = {p['max_compression']:g}, E_N/E_C = "
+                f"{p['stiffness_ratio']:g}, V_N/V_C = {p['nucleus_volume_fraction']:g}")
+    return (f"Viscoelastic compression ({p['geometry']}), v = {_velocity(p):g} µm/s, "
+            f"E_N/E_C = {p['stiffness_ratio']:g}, "
+            f"V_N/V_C = {p['nucleus_volume_fraction']:g}")
+
+
+def viscoelastic_compression(**parameters) -> Run:
+    """Build the viscoelastic plate-compression run (set-up 6 of docs/model.md).
+
+    Parameters
+    ----------
+    **parameters
+        ``plate_velocity`` (v, µm/s; 0: quasi-static), ``compression_limit``,
+        and those of plate-compression except ``shape`` and ``retract``
+        (``spectralcell list viscoelastic-compression``).
+
+    Raises
+    ------
+    ValueError
+        As plate-compression, and for a ``compression_limit`` above
+        ``max_compression``.
+    """
+    return SPEC(**parameters)
+
+
+# -- the post-processing ----------------------------------------------------------
 
 
 def _postprocess(run: Run, state, history, elapsed):
     p = run.parameters
-    if p["mode"] == "relaxation":
+    if _relaxation(p):
         return _relaxation_postprocess(run, state, history, elapsed)
     limit = p["compression_limit"]
     if p["plate_velocity"] == 0:
@@ -279,9 +315,70 @@ def _force_at_limit(ds, compression, force, limit, time_of):
         "compression_at_limit": (float(compression[at]) if at is not None else np.nan, "1",
                                  "δ/(2R_C) there"),
     }
-    for name, (value, unit, long_name) in scalars.items():
-        ds[name] = ((), value, {"units": unit, "long_name": long_name})
-    return ds
+    return add_scalars(ds, scalars)
+
+
+def _energy_balances(ds, released, start, after):
+    """The energies since the removal: (dissipated D, work W, scalars)."""
+    energy_unit = ds.strain_energy.attrs["units"]
+    time = ds.time.values
+    dissipated = np.full(time.shape, np.nan)
+    work = np.full(time.shape, np.nan)
+    strain = ds.strain_energy.values[released]
+    dissipated[released] = np.r_[0.0, np.cumsum(ds.step_dissipation.values[after])]
+    work[released] = np.r_[0.0, np.cumsum(ds.step_interface_work.values[after])]
+    springs = ds.suppression_energy.values[released]
+    stored = strain + springs
+    identity = (stored + dissipated[released] - work[released]) / stored[0] - 1.0
+    literal = (strain + dissipated[released]) / strain[0] - 1.0
+    scalars = {
+        "release_start": (float(time[start]), "s", "time at which the plates were removed"),
+        "initial_strain_energy": (float(strain[0]), energy_unit,
+                                  "E_0: strain energy at the removal"),
+        "initial_suppression_energy": (float(springs[0]), energy_unit,
+                                       "energy of the outside springs at the removal"),
+        "energy_balance_error": (float(np.max(np.abs(identity))), "1",
+                                 "max over the relaxation of |E_ε + E_γ + D − W − (E_ε + "
+                                 "E_γ)(0)|/(E_ε + E_γ)(0): E_γ the outside springs' energy, "
+                                 "W the interfaces' work"),
+        "strain_dissipation_balance_error": (float(np.max(np.abs(literal))), "1",
+                                             "max over the relaxation of |E_ε + D − "
+                                             "E_0|/E_0 (without E_γ and W)"),
+    }
+    return dissipated, work, scalars
+
+
+def _relaxation_fits(ds, since, strain, dissipated) -> dict:
+    """E_ε = E_0 exp(−2t/τ_R) and D = E_0 [1 − exp(−2t/τ_R)]: their scalars."""
+    energy_unit = ds.strain_energy.attrs["units"]
+    try:
+        decay = fit_exponential_decay(since, strain, rate_factor=2.0)
+        # D = E_0 [1 − exp(−2t/τ_R)] is a Kelvin–Voigt law with time constant τ_R/2
+        growth = fit_kelvin_voigt(since, dissipated)
+    except (ValueError, RuntimeError) as error:
+        ds.attrs["relaxation_fit"] = f"failed: {error}"
+        return {}
+    tau_strain = decay["relaxation_time"]
+    tau_dissipated = 2.0 * growth["relaxation_time"]
+    tau = 0.5 * (tau_strain + tau_dissipated)
+    ds.attrs["relaxation_fit"] = ("E_ε = E_0 exp(−2t/τ_R) and D = E_0 [1 − exp(−2t/τ_R)], "
+                                  "t since the removal")
+    scalars = {
+        "relaxation_time": (tau, "s", "τ_R: mean of the strain-energy and dissipated-energy "
+                                      "fits"),
+        "relaxation_time_strain": (tau_strain, "s", "τ_R of the fit to E_ε"),
+        "relaxation_time_dissipated": (tau_dissipated, "s", "τ_R of the fit to D"),
+        "fitted_initial_energy": (decay["amplitude"], energy_unit, "E_0 of the fit to E_ε"),
+        "fitted_dissipated_plateau": (growth["plateau"], energy_unit,
+                                      "plateau of the fit to D (the energy stored at the "
+                                      "removal, E_ε + E_γ)"),
+        "strain_energy_fit_r_squared": (decay["r_squared"], "1", "R² of the fit to E_ε"),
+        "dissipated_energy_fit_r_squared": (growth["r_squared"], "1", "R² of the fit to D"),
+    }
+    if "effective_modulus" in ds:
+        modulus = float(ds.effective_modulus)
+        scalars["effective_viscosity"] = (modulus * tau, "kPa·s", "η_eff = E_eff·τ_R")
+    return scalars
 
 
 def _relaxation_postprocess(run: Run, state, history, elapsed):
@@ -290,9 +387,8 @@ def _relaxation_postprocess(run: Run, state, history, elapsed):
     p = run.parameters
     ds = _plates.postprocess(run, state, history, elapsed)
     energy_unit = ds.strain_energy.attrs["units"]
-    stage = ds.stage.values
     release = [s.name for s in run.stage_list()].index(RELEASE)
-    after = np.nonzero(stage == release)[0]
+    after = np.nonzero(ds.stage.values == release)[0]
     time = ds.time.values
     dissipated = np.full(time.shape, np.nan)
     work = np.full(time.shape, np.nan)
@@ -300,60 +396,10 @@ def _relaxation_postprocess(run: Run, state, history, elapsed):
     if after.size:
         start = after[0] - 1   # the last compressed equilibrium: the removal
         released = np.r_[start, after]
-        since = time[released] - time[start]
-        strain = ds.strain_energy.values[released]
-        dissipated[released] = np.r_[0.0, np.cumsum(ds.step_dissipation.values[after])]
-        work[released] = np.r_[0.0, np.cumsum(ds.step_interface_work.values[after])]
-        springs = ds.suppression_energy.values[released]
-        stored = strain + springs
-        identity = (stored + dissipated[released] - work[released]) / stored[0] - 1.0
-        literal = (strain + dissipated[released]) / strain[0] - 1.0
-        scalars.update({
-            "release_start": (float(time[start]), "s", "time at which the plates were "
-                                                       "removed"),
-            "initial_strain_energy": (float(strain[0]), energy_unit,
-                                      "E_0: strain energy at the removal"),
-            "initial_suppression_energy": (float(springs[0]), energy_unit,
-                                           "energy of the outside springs at the removal"),
-            "energy_balance_error": (float(np.max(np.abs(identity))), "1",
-                                     "max over the relaxation of |E_ε + E_γ + D − W − (E_ε "
-                                     "+ E_γ)(0)|/(E_ε + E_γ)(0): E_γ the outside springs' "
-                                     "energy, W the interfaces' work"),
-            "strain_dissipation_balance_error": (float(np.max(np.abs(literal))), "1",
-                                                 "max over the relaxation of |E_ε + D − "
-                                                 "E_0|/E_0 (without E_γ and W)"),
-        })
-        try:
-            decay = fit_exponential_decay(since, strain, rate_factor=2.0)
-            # D = E_0 [1 − exp(−2t/τ_R)] is a Kelvin–Voigt law with time constant τ_R/2
-            growth = fit_kelvin_voigt(since, dissipated[released])
-        except (ValueError, RuntimeError) as error:
-            ds.attrs["relaxation_fit"] = f"failed: {error}"
-        else:
-            tau_strain = decay["relaxation_time"]
-            tau_dissipated = 2.0 * growth["relaxation_time"]
-            tau = 0.5 * (tau_strain + tau_dissipated)
-            ds.attrs["relaxation_fit"] = ("E_ε = E_0 exp(−2t/τ_R) and D = E_0 [1 − "
-                                          "exp(−2t/τ_R)], t since the removal")
-            scalars.update({
-                "relaxation_time": (tau, "s", "τ_R: mean of the strain-energy and "
-                                              "dissipated-energy fits"),
-                "relaxation_time_strain": (tau_strain, "s", "τ_R of the fit to E_ε"),
-                "relaxation_time_dissipated": (tau_dissipated, "s", "τ_R of the fit to D"),
-                "fitted_initial_energy": (decay["amplitude"], energy_unit,
-                                          "E_0 of the fit to E_ε"),
-                "fitted_dissipated_plateau": (growth["plateau"], energy_unit,
-                                              "plateau of the fit to D (the energy stored "
-                                              "at the removal, E_ε + E_γ)"),
-                "strain_energy_fit_r_squared": (decay["r_squared"], "1", "R² of the fit "
-                                                                         "to E_ε"),
-                "dissipated_energy_fit_r_squared": (growth["r_squared"], "1",
-                                                    "R² of the fit to D"),
-            })
-            if "effective_modulus" in ds:
-                modulus = float(ds.effective_modulus)
-                scalars["effective_viscosity"] = (modulus * tau, "kPa·s",
-                                                  "η_eff = E_eff·τ_R")
+        dissipated, work, scalars = _energy_balances(ds, released, start, after)
+        scalars.update(_relaxation_fits(ds, time[released] - time[start],
+                                        ds.strain_energy.values[released],
+                                        dissipated[released]))
     ds["dissipated_energy"] = ("time", dissipated, {
         "units": energy_unit, "long_name": "energy dissipated since the removal of the "
                                            "plates, ∫∫ξ|∂t u|² dV dt (NaN before)"})
@@ -363,9 +409,7 @@ def _relaxation_postprocess(run: Run, state, history, elapsed):
     ds["interface_work"] = ("time", work, {
         "units": energy_unit, "long_name": "work of the moving interfaces on the stored "
                                            "energy since the removal, ∫P dt (NaN before)"})
-    for name, (value, unit, long_name) in scalars.items():
-        ds[name] = ((), value, {"units": unit, "long_name": long_name})
-    return ds
+    return add_scalars(ds, scalars)
 
 
 # -- the figure ----------------------------------------------------------------------
@@ -477,5 +521,18 @@ def variable_axes(dataset, name, ax):
     return _plates.variable_axes(dataset, name, ax)
 
 
-__all__ = ["NAME", "PARAMETERS", "RELEASE", "viscoelastic_compression", "figure",
+SPEC = SetupSpec(
+    name=NAME,
+    summary="set-up 6 of the model: the sphere of 4 between plates at a constant velocity, "
+            "force against compression in time; mode=relaxation: remove the plates, "
+            "energies, τ_R, η_eff",
+    parameters=PARAMETERS, part_parameters=_plate_parameters, layout=_layout,
+    cell=_plates.cell, numerics=_numerics, forces=_plates.forces,
+    initial_fields=_plates.initial_fields, stages=_stages, t_end=_t_end,
+    until_equilibrium=lambda p: _velocity(p) == 0, diagnostics=_diagnostics,
+    postprocess=_postprocess, title=_title, stage_long_name=_plates.STAGE_LONG_NAME,
+    figure=figure)
+
+
+__all__ = ["NAME", "PARAMETERS", "RELEASE", "SPEC", "viscoelastic_compression", "figure",
            "energy_relaxation", "variable_axes"]
