@@ -48,10 +48,11 @@ def test_api_page_documents_the_public_objects(html):
 
 def test_pages_are_in_the_site(html):
     for page in ("index", "tutorial", "howto-force-term", "howto-setup", "restart", "model",
-                 "validation", "analytic", "faults", "api"):
+                 "validation", "analytic", "faults", "architecture", "api"):
         assert (html / f"{page}.html").exists(), page
     index = text_of(html / "index.html")
     assert "How to write a force term" in index and "How to add a set-up" in index
+    assert "Architecture" in index
     # the figures are images of the pages, not pages
     assert not (html / "figures").exists()
     assert list((html / "_images").glob("*.png"))
