@@ -1,5 +1,5 @@
 """Datasets and files: ``to_dataset()`` and netCDF writing per the output
-contract (docs/tutorial.md, section 2: what a result dataset holds).
+contract (docs/api.md, 'The output contract').
 
 Every variable carries ``units`` and ``long_name``; the global attributes
 carry ``Conventions``, ``title``, ``setup``, ``spectralcell_version``,

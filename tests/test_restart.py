@@ -67,6 +67,24 @@ def test_result_file_is_readable_while_the_run_goes(tmp_path):
     assert counts[:3] == [5, 10, 15] and all(s == "running" for _, s in seen)
 
 
+def test_one_schema_for_history_stream_and_dataset(tmp_path):
+    """The run's time series are one table: the History records its rows,
+    the stream writes them (nothing is read back and renamed) and the
+    dataset carries them with the schema's units and long names."""
+    run = sc.setups.adhesion_failure(grid=64, domain_size=28.0, hexagon_edge=8.0,
+                                     nucleus_radius=3.0, interface_width=1.0,
+                                     contraction_duration=0.05, relaxation_duration=0.05)
+    schema = run.schema()
+    assert list(schema.entries)[:2] == ["time", "dt"] and "stage" in schema.entries
+    ds = run.execute(progress=False, out=tmp_path / "run.nc")
+    assert set(run.history.records) == set(schema.entries)
+    for name, (unit, long_name) in schema.units().items():
+        assert ds[name].attrs["units"] == unit and ds[name].attrs["long_name"] == long_name
+        np.testing.assert_array_equal(ds[name].values, run.history.records[name])
+    with xr.open_dataset(tmp_path / "run.nc") as back:
+        np.testing.assert_array_equal(back["stage"].values, ds["stage"].values)
+
+
 @pytest.mark.faults
 def test_existing_result_is_not_replaced(ledger, tmp_path):
     out = tmp_path / "keep.nc"

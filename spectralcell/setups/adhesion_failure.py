@@ -257,6 +257,7 @@ def figure(dataset):
     Returns
     -------
     matplotlib.figure.Figure
+        Two panels: the relaxed cell and the relaxation curve.
     """
     from .. import plot
 

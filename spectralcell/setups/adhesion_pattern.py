@@ -155,6 +155,7 @@ def figure(dataset):
     Returns
     -------
     matplotlib.figure.Figure
+        Two panels: the map above, the centre line below.
     """
     from .. import plot
 

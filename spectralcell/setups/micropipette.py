@@ -489,6 +489,7 @@ def figure(dataset):
     Returns
     -------
     matplotlib.figure.Figure
+        Two panels: the pipette map and L_p(t).
     """
     from .. import plot
 
