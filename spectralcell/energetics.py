@@ -3,7 +3,8 @@ power of the moving interfaces.
 
 Pure functions of a :class:`~spectralcell.model.Model` (its moduli,
 geometry, grid and FFT engine) and the state's fields; none changes the
-model. The geometry forms the strain (the one the time step uses,
+model (the definitions: docs/model.md, "Stress trace and energies"). The
+geometry forms the strain (the one the time step uses,
 :meth:`~spectralcell.geometry.Geometry.strain`), its invariants and the
 stress trace, and gives the volume element of the integrals.
 """
@@ -66,8 +67,7 @@ def strain_energy_density(model, rho, psi, displacement, strain_energies=None):
     2W = 2μ (ε_xx² + ε_yy² + 2ε_xy²) + λ (tr ε)², in axial symmetry with
     the hoop strain ε_θθ = u_r/r in both sums. The active stress is left
     out: it is a prescribed load, not stored energy (the confinement
-    set-ups, docs/model.md, "Obstacles, plates and cortical tension", have
-    none, where ½∫Σ:ε dV is this). Outside the cell the moduli vanish, and
+    set-ups have none, where ½∫Σ:ε dV is this). Outside the cell the moduli vanish, and
     so does W. Five FFTs (none with ``strain_energies``, the W_C, W_N of
     :func:`strain_energy_densities`).
     """

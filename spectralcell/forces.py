@@ -1,5 +1,5 @@
-"""Force terms of the model (docs/model.md, "The semi-implicit split" and
-"Obstacles, plates and cortical tension"), one small class each.
+"""Force terms of the model (docs/model.md, "Force terms"), one small class
+each.
 
 A term contributes to F_tot = F − γ(1 − h(ρ)) u in one or both of two ways:
 
@@ -34,8 +34,8 @@ def _unit_field(name: str, field) -> np.ndarray:
 
 
 def interface_direction(fields, saturation: float):
-    """∇h(ρ)/f(h(ρ)) with f(q) = sqrt(1 + ϵ|∇q|²) (docs/model.md, "Obstacles,
-    plates and cortical tension"), 1/µm, shape
+    """∇h(ρ)/f(h(ρ)) with f(q) = sqrt(1 + ϵ|∇q|²) (docs/model.md, "Fields
+    and helper functions"), 1/µm, shape
     ``(2, ny, nx)``: the inward normal of the cell weighted by its interface,
     with the saturation that keeps it bounded on steep fronts."""
     rho = fields.rho
@@ -131,15 +131,15 @@ class Suppression(ForceTerm):
     Parameters
     ----------
     suppression : float
-        γ, nN·s/µm³ in plane stress (≥ 0): the unit of the friction
-        (docs/model.md, "Conventions"); it multiplies u directly, as a
-        spring density.
+        γ, nN/µm³ in plane stress, nN/µm⁴ otherwise (≥ 0): it multiplies u
+        directly, as a spring density (docs/model.md, "Geometries and Lamé
+        coefficients").
     """
 
     name = "suppression"
 
     def __init__(self, suppression):
-        self.suppression = check_number("suppression", suppression, "nN·s/µm³", 0.0)
+        self.suppression = check_number("suppression", suppression, "nN/µm³", 0.0)
 
     def stiffness(self, fields):
         out = np.subtract(1.0, fields.h_rho)
@@ -160,7 +160,7 @@ class Suppression(ForceTerm):
 class Obstacle(ForceTerm):
     """A rigid obstacle φ_o(x) (1 inside, tanh edges) and its excluded-volume
     force on the cell, F_excl = α ρ φ_o² ∇h(ρ)/f(h(ρ)) (docs/model.md,
-    "Obstacles, plates and cortical tension").
+    "Force terms").
 
     ∇h(ρ) points into the cell, so where the obstacle overlaps the cell's
     edge the force pushes the cell away from it. The obstacle feels the
@@ -230,8 +230,8 @@ class Plates(Obstacle):
     half_gap : float
         Distance of each plate's face from the centre, µm (> 0).
     edge_width : float
-        Width of the tanh edge, µm (w·sqrt(D_o/D_ρ), docs/model.md,
-        "Obstacles, plates and cortical tension").
+        Width of the tanh edge, µm (w·sqrt(D_o/D_ρ), docs/model.md, "Fields
+        and helper functions").
     strength, saturation : float
         α (kPa) and ϵ (µm²) of the excluded-volume force.
     """
@@ -299,8 +299,7 @@ class Plates(Obstacle):
 
 class CorticalTension(ForceTerm):
     """Cortical (surface) tension, F_st = λ_S κ_ρ ∇h(ρ)/f(h(ρ)) (docs/model.md,
-    "Obstacles, plates and cortical tension"), κ_ρ = −∇·(∇ρ/|∇ρ|) the
-    curvature of the cell's edge.
+    "Force terms"), κ_ρ = −∇·(∇ρ/|∇ρ|) the curvature of the cell's edge.
 
     With κ|∇ρ| = n·H·n − Δρ (n = ∇ρ/|∇ρ|, H the Hessian), κ∇h(ρ) =
     h'(ρ) (n·H·n − Δρ) n: no division by a vanishing |∇ρ| away from the
@@ -365,9 +364,8 @@ class CorticalTension(ForceTerm):
 
 
 class Suction(ForceTerm):
-    """The suction of a micropipette, F_p = ΔP p(x) ∇h(ρ)/f(h(ρ)) (the
-    traction of the lumen's fluid on the cell's surface; f as in
-    :func:`interface_direction`).
+    """The suction of a micropipette, F_p = ΔP p(x) ∇h(ρ)/f(h(ρ)) (docs/model.md,
+    "Force terms"): the traction of the lumen's fluid on the cell's surface.
 
     ΔP = P1 − P0 is the pressure in the lumen relative to the medium outside
     (< 0 for suction). ∇h(ρ) points into the cell, so with ΔP < 0 the force
@@ -417,7 +415,8 @@ class Suction(ForceTerm):
 
 class BeadAdhesion(ForceTerm):
     """Adhesion of the cell to a rigid bead φ_b(x): a restoring spring
-    F_adh = −K(x) u localised where the two interfaces overlap,
+    F_adh = −K(x) u localised where the two interfaces overlap (docs/model.md,
+    "Force terms"),
 
         K(x) = Y_b · max(−∇φ_b · ∇h(ρ), 0) ≥ 0.
 

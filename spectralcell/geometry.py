@@ -3,8 +3,8 @@
 The plane geometries share the Cartesian spectral operators; they differ in
 the Lamé conversion (:func:`spectralcell.units.lame_coefficients`) and in the
 meaning of the moduli (thickness-integrated in plane stress). Axial symmetry
-(a mirrored (r, z) grid with 1/r terms, docs/model.md, "Axial symmetry: the
-mirrored grid") plugs in behind the same interface: the model and the
+(a mirrored (r, z) grid with 1/r terms, docs/model.md, "Axisymmetric
+operators" and "Axial symmetry: the mirrored grid") plugs in behind the same interface: the model and the
 diagnostics ask the geometry for the strain, the stress divergence, the
 stress trace, the strain invariants and the volume element, and never test
 which geometry they have.
@@ -23,8 +23,8 @@ from . import kernels, units
 
 def normal_curvature(grad, hessian, floor: float):
     """n·H·n − Δφ (1/µm²) with n = ∇φ/|∇φ|, |∇φ|² regularised by ``floor``
-    (1/µm²): κ|∇φ| of the level sets of φ in the plane (docs/model.md, "The
-    semi-implicit split"). ``grad`` is ``(∂x φ, ∂y φ)``, ``hessian``
+    (1/µm²): κ|∇φ| of the level sets of φ in the plane (docs/model.md,
+    "Phase-field equation"). ``grad`` is ``(∂x φ, ∂y φ)``, ``hessian``
     ``(∂xx φ, ∂yy φ, ∂xy φ)``."""
     gx, gy = grad
     gx2, gy2 = gx * gx, gy * gy
@@ -70,7 +70,8 @@ class Geometry:
     def stress_thickness(self, thickness: float) -> float:
         """The factor that turns a stress (kPa) into the model's stress:
         1 here, the cell height d = ``thickness`` (µm) in plane stress, whose
-        stresses are thickness-integrated (docs/model.md, "Conventions")."""
+        stresses are thickness-integrated (docs/model.md, "Geometries and
+        Lamé coefficients")."""
         return 1.0
 
     def inverse_radius(self, grid):

@@ -1,7 +1,7 @@
 """The two-phase-field cell model: the explicit right-hand side N and the
 implicit linear operator L of the semi-implicit split.
 
-Mechanics (docs/model.md, "The semi-implicit split"): ξ ∂t u = ∇·Σ + F_tot with
+Mechanics (docs/model.md, "Mechanics: stress and force balance"): ξ ∂t u = ∇·Σ + F_tot with
 
     Σ = [h(ρ) − h(ψ)] σ^C + h(ψ) σ^N + [h(ρ) − f h(ψ)] σ0 d 1,
     F_tot = Σ_i F_i − γ (1 − h(ρ)) u.
@@ -16,7 +16,7 @@ A' is symmetric positive semi-definite. Its constant-coefficient version
 A'_ref (moduli λ_ref, μ_ref, spring K_ref) is diagonal in Fourier space (a
 2×2 block per wavevector), which is what the steppers invert.
 
-Phase fields, φ ∈ {ρ, ψ}:
+Phase fields, φ ∈ {ρ, ψ} (docs/model.md, "Phase-field equation"):
 
     ∂t φ = D Δφ + D (n·H·n − Δφ) − c g'(φ) − v·∇φ,
 
@@ -226,8 +226,8 @@ class Model:
         """n·H·n − Δφ = κ|∇φ| (1/µm²), n = ∇φ/|∇φ| regularised where ∇φ ≈ 0.
 
         The same in every geometry: in axial symmetry the 1/r terms of the
-        Laplacian and of the curvature cancel (docs/model.md, "Axial
-        symmetry: the mirrored grid")."""
+        Laplacian and of the curvature cancel (docs/model.md, "Axisymmetric
+        operators")."""
         return normal_curvature(grad, hessian, self._gradient_floor)
 
     def phase_field_explicit(self, phi, grad, hessian, velocity):

@@ -41,7 +41,8 @@ def spots(grid, centers, radius, width):
 
 
 def edge_width(interface_width, diffusion, cell_diffusion):
-    """Width of a static field's edge: w·sqrt(D/D_ρ) (docs/model.md, "Conventions")."""
+    """Width of a static field's edge: w·sqrt(D/D_ρ) (docs/model.md, "Fields
+    and helper functions")."""
     return interface_width * np.sqrt(diffusion / cell_diffusion)
 
 
