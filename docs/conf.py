@@ -49,6 +49,10 @@ autodoc_default_options = {
     "member-order": "bysource",
 }
 autodoc_typehints = "none"  # units and shapes are in the docstrings
+# napoleon turns the words of a type ("callable(parts) -> (rho, psi)") into
+# cross-references; a word that names attributes of several classes (rho,
+# parameters) is ambiguous, which is harmless in a type: not a warning
+suppress_warnings = ["ref.python"]
 autodoc_preserve_defaults = True
 
 html_theme = "alabaster"

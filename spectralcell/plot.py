@@ -23,8 +23,8 @@ importable from here too (:func:`snapshot`, :func:`field_names`,
 :func:`setup_parameters`).
 
 A set-up's own figure lives with the set-up: the function ``figure(dataset)``
-of its module in :mod:`spectralcell.setups` (found by :func:`setup_figure`
-from the dataset's ``setup`` attribute), drawn with the generic pieces of
+of its module in :mod:`spectralcell.setups`, which its spec names (found by
+:func:`setup_figure` from the dataset's ``setup`` attribute), drawn with the generic pieces of
 this module (:func:`field_map`, :func:`time_series`, :func:`label`,
 :func:`setup_parameters`, :func:`stress_scale`, :func:`zoom`,
 :func:`draw_spots`, :func:`clipped_limits`). A set-up module may also define
@@ -422,22 +422,35 @@ def overview_figure(ds):
 
 
 def setup_module(ds_or_name):
-    """The module of :mod:`spectralcell.setups` that made a result (named by
-    its ``setup`` attribute, or given by its registry name, e.g.
-    ``"adhered-disk"``); None for a dataset without one or an unknown name."""
+    """The module of the set-up that made a result (named by its ``setup``
+    attribute, or given by its registry name, e.g. ``"adhered-disk"``):
+    ``spectralcell.setups.<name>``, else the module of the registered
+    set-up function (a set-up registered at run time); None for a dataset
+    without a set-up, an unknown name, or a module that cannot be imported."""
     name = ds_or_name if isinstance(ds_or_name, str) else ds_or_name.attrs.get("setup")
     from . import setups
 
     if name not in setups.names():
         return None
-    return importlib.import_module(f"{setups.__name__}.{name.replace('-', '_')}")
+    for module_name in (f"{setups.__name__}.{name.replace('-', '_')}",
+                        getattr(setups.get(name), "__module__", None)):
+        try:
+            return importlib.import_module(module_name)
+        except (ImportError, TypeError, ValueError):
+            continue
+    return None
 
 
 def setup_figure(ds_or_name):
-    """The standard figure of a set-up's results: the function
-    ``figure(dataset)`` of its module (:func:`setup_module`); None when there
-    is none."""
-    return getattr(setup_module(ds_or_name), "figure", None)
+    """The standard figure of a set-up's results, ``figure(dataset)``: the
+    one its :class:`~spectralcell.setups.spec.SetupSpec` names, else the
+    function ``figure`` of its module (:func:`setup_module`, for a set-up
+    registered without a spec); None when there is none."""
+    from . import setups
+
+    name = ds_or_name if isinstance(ds_or_name, str) else ds_or_name.attrs.get("setup")
+    own = getattr(getattr(setups, "SPECS", {}).get(name), "figure", None)
+    return own if callable(own) else getattr(setup_module(ds_or_name), "figure", None)
 
 
 def figure(ds):
