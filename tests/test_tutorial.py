@@ -73,6 +73,7 @@ def test_page_code_runs(page, tmp_path, monkeypatch, quiet_matplotlib):
     monkeypatch.chdir(tmp_path)
     # a page may register a set-up of its own (howto-setup.md): undone afterwards
     monkeypatch.setattr(sc.setups, "REGISTRY", dict(sc.setups.REGISTRY))
+    monkeypatch.setattr(sc.setups, "SPECS", dict(sc.setups.SPECS))
     start = time.perf_counter()
     run_blocks(blocks, page)
     print(f"docs/{page}: {len(run)} blocks ran in {time.perf_counter() - start:.1f} s "
