@@ -353,7 +353,7 @@ class Stepper:
                          and state.previous_phase_hats is not None
                          and math.isinf(model.step_limit()))
         current_hats = state.phase_hats
-        if current_hats is None and (phase_history or scheme.needs_previous_phases):
+        if current_hats is None and scheme.needs_previous_phases:  # kept for the next step
             stack = fft.empty_real((2,))
             stack[0], stack[1] = state.rho, state.psi
             current_hats = fft.forward(stack)
