@@ -17,7 +17,7 @@ new solver is one class decorated with :func:`add_solver`.
     The variable-coefficient system by a Krylov method preconditioned with
     (m + A'_ref)⁻¹ plus the inverse diagonal: conjugate gradients where
     the geometry's operator is symmetric (``Geometry.symmetric_operator``),
-    BiCGSTAB otherwise (axial symmetry, docs/model.md, "Axial symmetry").
+    BiCGSTAB otherwise (docs/model.md, "Axial symmetry: the mirrored grid").
 """
 
 from __future__ import annotations

@@ -6,7 +6,8 @@ delegates lives elsewhere: the time schemes and their coefficients in
 :mod:`spectralcell.solvers`, the step sizes, error control and retries in
 :mod:`spectralcell.control`, the integrate() loop in
 :mod:`spectralcell.integration`. docs/model.md, "The semi-implicit split",
-"Time order" and "Adaptive step", state the equations.
+"Time order: BDF2 for the mechanics and the phase fields" and "Adaptive
+step (accuracy of the interface path)", state the equations.
 
 One step from t to t + Δt (backward Euler; BDF2 below):
 
@@ -344,7 +345,8 @@ class Stepper:
         update (with the extrapolated phase fields) also the previous phase
         fields, and no force term that limits the step (the explicit
         cortical tension went unstable through the extrapolated shape at its
-        backward-Euler limit; docs/model.md, "Time order")."""
+        backward-Euler limit; docs/model.md, "Time order: BDF2 for the
+        mechanics and the phase fields")."""
         model, fft, scheme = self.model, self.model.fft, self.time_scheme
         # the step can take the time scheme where the history it needs is known
         history_met = history_known or not scheme.needs_previous_velocity
