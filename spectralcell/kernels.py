@@ -1,6 +1,7 @@
 """Fused element-wise kernels of the time step (numba).
 
-A semi-implicit step needs about 26 real FFTs; done with plain numpy, the
+A semi-implicit step needs 26 real FFTs (the engine counts them,
+``FFTEngine.counts``); done with plain numpy, the
 element-wise work around them (≈ 200 passes over the grid, most allocating a
 temporary) costs more than the FFTs themselves. Each kernel here makes one
 pass over the grid and computes what would otherwise be a dozen numpy
@@ -13,7 +14,8 @@ byte code; no data file (result, checkpoint, wisdom) is ever unpickled.
 compiles the kernels again (about 3 s).
 
 Every kernel states the formula it evaluates; the readable numpy
-definitions live in :mod:`spectralcell.model` and the tests compare both.
+definitions live in :mod:`spectralcell.model` and
+:mod:`spectralcell.operators`, and tests/test_kernels.py compares both.
 Arrays are 2D ``(ny, nx)`` real fields or ``(ny, nx//2+1)`` rfft2
 coefficients; stacks have the component first.
 """
