@@ -28,6 +28,9 @@ from .series import Diagnostics, Schema
 
 logger = logging.getLogger(__name__)
 
+#: long name of the ``stage`` series of a staged run (a set-up may say more)
+STAGE_LONG_NAME = "index of the protocol stage (0 = first)"
+
 
 class RunFailed(RuntimeError):
     """A run stopped by a non-finite or runaway step. ``dataset`` holds the
@@ -70,8 +73,7 @@ class Run:
 
     def __init__(self, setup, parameters, model, stepper, state, t_end, until_equilibrium,
                  postprocess, title, diagnostics=None, diagnostic_units=None, stages=(), *,
-                 facts=None, spec=None,
-                 stage_long_name="index of the protocol stage (0 = first)"):
+                 facts=None, spec=None, stage_long_name=STAGE_LONG_NAME):
         self.setup, self.parameters = setup, parameters
         self.model, self.stepper, self.state = model, stepper, state
         self.t_end, self.until_equilibrium = t_end, until_equilibrium

@@ -25,6 +25,7 @@ from typing import Any, Callable
 import numpy as np
 
 from ..params import Cell, Material, Numerics, check_choice, check_number, field_unit
+from ..runner import STAGE_LONG_NAME
 
 
 @dataclass(frozen=True)
@@ -318,7 +319,7 @@ class SetupSpec:
     until_equilibrium: Callable = lambda _p: True
     cell: Callable = cell_from
     numerics: Callable = numerics_from
-    stage_long_name: str = "index of the protocol stage (0 = first)"
+    stage_long_name: str = STAGE_LONG_NAME
     part_parameters: Callable = dict
     figure: Callable | None = None
 
