@@ -79,9 +79,73 @@ def _progress_enabled(progress):
     return bool(progress)
 
 
+class _Progress:
+    """The tqdm bar of one :func:`integrate` call (one stage), labelled with
+    ``label``. A time-bounded stage counts simulated time (s); a stage that
+    ends at equilibrium counts percent of the way to it: the larger of the
+    simulated time's fraction of the stage and the residual's progress
+    toward the tolerance, log(r0/r)/log(r0/tol), r0 the residual at the
+    stage's start (relaxation is about exponential, so this grows about
+    linearly and the ETA holds)."""
+
+    def __init__(self, enabled, label, state, t_end, until_equilibrium, tolerance):
+        from tqdm.auto import tqdm
+
+        self.start, self.end = float(state.time), float(t_end)
+        self.equilibrium, self.tolerance = until_equilibrium, tolerance
+        self.start_residual = None
+        if until_equilibrium:
+            self.bar = tqdm(total=100.0, desc=label, unit="%", disable=not enabled, leave=False,
+                            bar_format="{l_bar}{bar}| [{elapsed}<{remaining}{postfix}]")
+        else:
+            self.bar = tqdm(total=self.end, initial=self.start, desc=label, unit="s",
+                            disable=not enabled, leave=False,
+                            bar_format="{l_bar}{bar}| {n:.3g}/{total:.3g} s "
+                                       "[{elapsed}<{remaining}{postfix}]")
+
+    def fraction(self, time, residual) -> float:
+        """Progress of an equilibrium stage at ``time`` with ``residual``, 0 to 1."""
+        span = self.end - self.start
+        timed = (time - self.start) / span if span > 0 else 1.0
+        r0, tol = self.start_residual, self.tolerance
+        if not (np.isfinite(residual) and np.isfinite(r0)):
+            toward = 0.0
+        elif residual <= tol or r0 <= tol:
+            toward = 1.0
+        else:
+            toward = max(np.log(r0 / residual), 0.0) / np.log(r0 / tol)
+        return min(1.0, max(timed, toward))
+
+    def update(self, state, info):
+        """After a step (``info``) that led to ``state``."""
+        if not self.equilibrium:
+            self.bar.update(info.dt)
+            self.bar.set_postfix_str(f"dt={info.dt:.2g} res={info.residual:.2g}", refresh=False)
+            return
+        residual = info.residual
+        if self.start_residual is None:  # the first step starts at the stage's start
+            self.start_residual = residual
+        if np.isfinite(info.settled_residual):
+            residual = min(residual, info.settled_residual)
+        self.advance_to(100.0 * self.fraction(state.time, residual))
+        self.bar.set_postfix_str(f"t={state.time:.3g} s res={residual:.2g}→{self.tolerance:.2g}",
+                                 refresh=False)
+
+    def advance_to(self, percent):
+        if percent > self.bar.n:
+            self.bar.update(percent - self.bar.n)
+
+    def close(self, converged):
+        """The end of the stage: an equilibrium reached shows its 100 %."""
+        if self.equilibrium and converged:
+            self.advance_to(100.0)
+        self.bar.refresh()
+        self.bar.close()
+
+
 def integrate(stepper: Stepper, state: State, t_end: float, *, until_equilibrium=False,
               diagnostics=None, every=1, progress=None, max_steps=None, callback=None,
-              output=None, history=None):
+              output=None, history=None, label=None):
     """Advance ``state`` to ``t_end`` (or to equilibrium).
 
     Parameters
@@ -101,7 +165,8 @@ def integrate(stepper: Stepper, state: State, t_end: float, *, until_equilibrium
     every : int
         Record every ``every`` steps (and the last).
     progress : bool or None
-        tqdm progress bar over simulation time; None: only on a terminal.
+        tqdm progress bar (None: only on a terminal): simulated time, or with
+        ``until_equilibrium`` the percentage of the way to the tolerance.
     max_steps : int, optional
         Largest number of steps (counted by ``history``).
     callback : callable(state, info), optional
@@ -110,21 +175,20 @@ def integrate(stepper: Stepper, state: State, t_end: float, *, until_equilibrium
         to files.
     history : History, optional
         Counters to continue (a resumed run); a new History by default.
+    label : str, optional
+        The progress bar's label (the stage's name).
 
     Returns
     -------
     (State, History)
     """
-    from tqdm.auto import tqdm
-
     history = History() if history is None else history
     loop = _Loop(stepper, state, t_end, until_equilibrium, Schema(_registry(diagnostics)),
                  every, callback, output, history)
     if output is not None:
         output.start(state)
-    bar = tqdm(total=float(t_end), initial=float(state.time), unit="s", unit_scale=False,
-               disable=not _progress_enabled(progress), leave=False,
-               bar_format="{l_bar}{bar}| {n:.3g}/{total:.3g} s [{elapsed}<{remaining}{postfix}]")
+    bar = _Progress(_progress_enabled(progress), label, state, t_end, until_equilibrium,
+                    loop.tolerance)
     try:
         while loop.state.time < t_end * (1 - 1e-12):
             if max_steps is not None and history.steps >= max_steps:
@@ -132,14 +196,13 @@ def integrate(stepper: Stepper, state: State, t_end: float, *, until_equilibrium
             info, done = loop.advance()
             if done:
                 break
-            bar.update(info.dt)
-            bar.set_postfix_str(f"dt={info.dt:.2g} res={info.residual:.2g}", refresh=False)
+            bar.update(loop.state, info)
     except KeyboardInterrupt:
         if output is not None:  # keep what was computed, resumable from here
             output.finish(loop.state, history)
         raise
     finally:
-        bar.close()
+        bar.close(history.converged)
     if output is not None:
         output.finish(loop.state, history)
     return loop.state, history

@@ -19,6 +19,7 @@ set-up's run.
 from __future__ import annotations
 
 import dataclasses
+import logging
 from dataclasses import dataclass, field
 from typing import Any, Callable
 
@@ -26,6 +27,8 @@ import numpy as np
 
 from ..params import Cell, Material, Numerics, check_choice, check_number, field_unit
 from ..runner import STAGE_LONG_NAME
+
+logger = logging.getLogger(__name__)
 
 
 @dataclass(frozen=True)
@@ -217,6 +220,36 @@ def check_interface_width(width: float, grid, points: int, length: float,
             f"{int(np.ceil(2 * length / width / 2) * 2)}")
 
 
+#: the interface width, in grid spacings, that a grid too coarse for the
+#: set-up's width gets when the width is not given (a quick look)
+QUICK_WIDTH_SPACINGS = 2.5
+
+
+def grid_spacing(p: dict) -> float:
+    """The grid spacing of resolved parameters, µm: the domain's length
+    (``domain_size``, or ``domain_width`` of a 2:1 domain with grid/2 points
+    over half of it) over ``grid`` points."""
+    length = p["domain_size"] if "domain_size" in p else p["domain_width"]
+    return length / p["grid"]
+
+
+def width_for_grid(width: float, spacing: float) -> float:
+    """The interface width a run without a given width uses: ``width`` (the
+    set-up's) where the grid resolves it (w ≥ 2Δx), else
+    :data:`QUICK_WIDTH_SPACINGS` Δx."""
+    return width if width >= 2 * spacing else QUICK_WIDTH_SPACINGS * spacing
+
+
+def width_note(setup: str, width: float, widened: float, p: dict) -> str:
+    """The note of a run whose width was widened for its grid: the width
+    used, and the grid the set-up's width needs."""
+    points = int(np.ceil(2 * grid_spacing(p) * p["grid"] / width / 2) * 2)
+    return (f"{setup}: interface_width widened from the set-up's {width:g} µm to "
+            f"{widened:.4g} µm ({QUICK_WIDTH_SPACINGS:g} grid spacings at grid = {p['grid']}) "
+            f"for a quick look; the reference width {width:g} µm needs grid >= {points} "
+            f"(or give interface_width)")
+
+
 @dataclass
 class Parts:
     """What a spec builds for one set of parameters, filled in this order by
@@ -324,8 +357,27 @@ class SetupSpec:
     figure: Callable | None = None
 
     def resolve(self, given: dict) -> dict:
-        """Validated parameters: the defaults updated by ``given``."""
-        return resolve_parameters(self.name, self.parameters, given)
+        """Validated parameters: the defaults updated by ``given``. Without a
+        given ``interface_width``, a grid too coarse for the set-up's width
+        (w < 2Δx) gets :func:`width_for_grid` (2.5 Δx); a given width too
+        small for the grid is refused when the layout is made."""
+        p = resolve_parameters(self.name, self.parameters, given)
+        if "interface_width" in self.parameters and "interface_width" not in given:
+            spacing = grid_spacing(self.part_parameters(p))
+            p["interface_width"] = width_for_grid(p["interface_width"], spacing)
+        return p
+
+    def quick_width_note(self, p: dict) -> str | None:
+        """The note of resolved parameters whose width was widened for the
+        grid (:meth:`resolve`); None where it is the set-up's."""
+        declared = self.parameters.get("interface_width")
+        if declared is None or p["interface_width"] == declared.default:
+            return None
+        spacing = grid_spacing(self.part_parameters(p))
+        if p["interface_width"] != width_for_grid(declared.default, spacing):
+            return None
+        return width_note(self.name, declared.default, p["interface_width"],
+                          self.part_parameters(p))
 
     def build(self, p: dict) -> Parts:
         """The :class:`Parts` of resolved parameters ``p``."""
@@ -356,4 +408,19 @@ class SetupSpec:
         """A ready :class:`~spectralcell.runner.Run` of the set-up."""
         from ..runner import Run
 
-        return Run.from_spec(self, self.resolve(parameters))
+        p = self.resolve(parameters)
+        run = Run.from_spec(self, p)
+        note = self.quick_width_note(p)
+        if note is not None:
+            logger.warning("%s", note)
+            run.postprocess = _noted(run.postprocess, note)
+        return run
+
+
+def _noted(postprocess, note):
+    """``postprocess`` whose dataset carries ``note`` (``interface_width_note``)."""
+    def noted(run, state, history, elapsed):
+        dataset = postprocess(run, state, history, elapsed)
+        dataset.attrs["interface_width_note"] = note
+        return dataset
+    return noted

@@ -1,0 +1,68 @@
+"""A quick look at a small grid (issue 20, item 4): without a given
+interface_width, a grid too coarse for the set-up's width gets 2.5 grid
+spacings, with a note in the log and the dataset; a width given too small
+is refused as before; where the grid resolves the set-up's width nothing
+changes."""
+
+import logging
+
+import pytest
+import xarray as xr
+
+from spectralcell import cli, setups
+from spectralcell.setups.spec import QUICK_WIDTH_SPACINGS
+
+
+def test_coarse_grid_without_width_runs_with_a_widened_width_and_a_note(caplog):
+    with caplog.at_level(logging.WARNING):
+        run = setups.get("adhered-disk")(grid=64)
+    width = QUICK_WIDTH_SPACINGS * 50.0 / 64
+    assert run.parameters["interface_width"] == pytest.approx(width)
+    assert run.model.cell.interface_width == pytest.approx(width)
+    assert "widened" in caplog.text and "grid >= 200" in caplog.text
+    dataset = run.execute(progress=False)
+    assert dataset.attrs["status"] == "completed"
+    note = dataset.attrs["interface_width_note"]
+    assert "0.5 µm" in note and "grid >= 200" in note and f"{width:.4g} µm" in note
+
+
+def test_the_issue_command_runs(tmp_path, capsys):
+    out = tmp_path / "disk.nc"
+    assert cli.main(["run", "adhered-disk", "--grid", "64", "--no-png", "--no-progress",
+                     "--out", str(out)]) == 0
+    with xr.open_dataset(out) as back:
+        assert "grid >= 200" in back.attrs["interface_width_note"]
+        assert back.attrs["status"] == "completed"
+
+
+@pytest.mark.faults
+def test_a_given_width_too_small_is_still_refused(ledger):
+    ledger.bad_input()
+    with pytest.raises(ValueError, match="below two grid spacings"):
+        setups.get("adhered-disk")(grid=64, interface_width=0.5)
+
+
+@pytest.mark.faults
+def test_the_cli_still_refuses_a_given_width_too_small(ledger, tmp_path, capsys):
+    ledger.bad_input()
+    code = cli.main(["run", "adhered-disk", "--grid", "64", "--set", "interface_width=0.5",
+                     "--no-png", "--out", str(tmp_path / "x.nc")])
+    assert code == 2
+    assert "below two grid spacings" in capsys.readouterr().err
+
+
+@pytest.mark.parametrize("name,grid,width", [
+    ("adhered-disk", 256, 0.5),     # the default grid: the model's width
+    ("adhered-disk", 220, 0.5),     # 2Δx < w < 2.5Δx: resolved, kept as it was
+    ("micropipette", 128, 1.0),     # w = 2Δx exactly: kept
+])
+def test_a_grid_that_resolves_the_width_keeps_it(name, grid, width):
+    spec = setups.SPECS[name]
+    p = spec.resolve({"grid": grid})
+    assert p["interface_width"] == width
+    assert spec.quick_width_note(p) is None
+
+
+def test_a_given_width_is_never_changed():
+    spec = setups.SPECS["adhered-disk"]
+    assert spec.resolve({"grid": 64, "interface_width": 2.0})["interface_width"] == 2.0
