@@ -215,13 +215,9 @@ def _local_cluster(workers: int):
     if distributed_logger.getEffectiveLevel() < logging.WARNING:
         distributed_logger.setLevel(logging.WARNING)
     # A point whose worker dies is tried once more, then recorded as failed.
-    # The worker processes get one FFT/BLAS thread each and NOT dask's default
-    # MALLOC_TRIM_THRESHOLD_=65536: setting it switches off glibc's dynamic
-    # mmap threshold, so that every temporary array of a step (0.5 MB at
-    # 256²) is mapped and page-faulted anew; measured on this machine, a point
-    # of the adhered disk at 256² took 7.1 s in such a worker against 3.5 s
-    # without it and 2.9 s in a plain process (benchmarks/sweep.py). No
-    # statistical profiler either: it samples the workers' stacks every 10 ms.
+    # One FFT/BLAS thread per worker and NOT dask's MALLOC_TRIM_THRESHOLD_,
+    # which made a point 2× slower (docs/howto-sweep.md, "On a cluster",
+    # benchmarks/sweep.py); no statistical profiler (it samples every 10 ms).
     environment = {"OMP_NUM_THREADS": 1, "OPENBLAS_NUM_THREADS": 1, "MKL_NUM_THREADS": 1,
                    "MALLOC_TRIM_THRESHOLD_": None}  # None: not set (distributed's rule)
     with dask.config.set({"distributed.scheduler.allowed-failures": 1,
@@ -333,10 +329,7 @@ def sweep(setup, parameters: Mapping[str, Sequence], *, fixed: Mapping | None = 
     _refuse_foreign([p for p in points if states[p.path] == "foreign"], out)
     out.mkdir(parents=True, exist_ok=True)
     fixed_record = {k: v for k, v in points[0].parameters.items() if k not in swept}
-    earlier = _earlier_entries(out)
-    outcome = {p.path: {"status": "done", "error": "",
-                        "wall": earlier.get(p.path.name, {}).get("wall")}
-               for p in points if states[p.path] == "finished"}
+    outcome = _done_before(points, states, out)
     todo = [p for p in points if p.path not in outcome]
     _write_manifest(out, name, swept, fixed_record, points, outcome)
     logger.info("sweep %s: %d points, %d done before, %d to run", name, len(points),
@@ -360,6 +353,18 @@ def sweep(setup, parameters: Mapping[str, Sequence], *, fixed: Mapping | None = 
 
     write_netcdf(dataset, out / COMBINED_NAME, overwrite=True)
     return dataset
+
+
+def _done_before(points, states, out) -> dict:
+    """The outcome of the points a run of the sweep finished before, with the
+    wall time an earlier manifest in ``out`` recorded."""
+    try:
+        earlier = {entry["file"]: entry for entry in read_manifest(out)["points"]}
+    except (FileNotFoundError, ValueError, KeyError, TypeError):
+        earlier = {}
+    return {p.path: {"status": "done", "error": "",
+                     "wall": earlier.get(p.path.name, {}).get("wall")}
+            for p in points if states[p.path] == "finished"}
 
 
 def _refuse_foreign(foreign, out):
@@ -420,14 +425,6 @@ def _results(client, name, todo, checkpoint_every):
                       "path": str(point.path)}
         future.release()
         yield point, result
-
-
-def _earlier_entries(out: Path) -> dict:
-    """The point entries of an earlier manifest in ``out``, by file name."""
-    try:
-        return {entry["file"]: entry for entry in read_manifest(out)["points"]}
-    except (FileNotFoundError, ValueError, KeyError, TypeError):
-        return {}
 
 
 def _write_manifest(out: Path, name, swept, fixed, points, outcome):
@@ -574,9 +571,7 @@ def _aligned(datasets):
 def _add_point_table(combined, swept, rows):
     """``point_status``, ``point_error`` and ``point_file`` on the swept dimensions."""
     shape = tuple(len(v) for v in swept.values())
-    status = np.full(shape, "pending", dtype=object)
-    errors = np.full(shape, "", dtype=object)
-    files = np.full(shape, "", dtype=object)
+    status, errors, files = (np.full(shape, fill, dtype=object) for fill in ("pending", "", ""))
     for entry, state, error in rows:
         index = tuple(swept[p].index(entry["values"][p]) for p in swept)
         status[index], errors[index], files[index] = state, error, entry["file"]
