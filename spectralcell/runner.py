@@ -20,6 +20,7 @@ from __future__ import annotations
 import dataclasses
 import logging
 import time as _time
+import uuid
 from pathlib import Path
 
 import numpy as np
@@ -90,6 +91,11 @@ class Run:
         self.current_stage = 0
         self.final_state = self.history = None
         self._memory_snapshots = None
+        #: the run's identity (uuid4 hex), made by :meth:`execute`, kept by a resume
+        self.run_id = None
+        #: a finished run extended by resume: ``{"equilibrium": bool}`` (does the
+        #: last stage, now ending at ``t_end``, keep its equilibrium test?)
+        self.extension = None
 
     @classmethod
     def from_spec(cls, spec, p: dict) -> "Run":
@@ -174,6 +180,7 @@ class Run:
         """
         from .streaming import Schedule
 
+        self.run_id = uuid.uuid4().hex
         if out is None:
             return run_stages(self, progress, None, None)
         checkpoints = Schedule(wall=60.0) if checkpoints is None else checkpoints
@@ -181,17 +188,20 @@ class Run:
         settings = {"t_end": self.t_end, "until_equilibrium": self.until_equilibrium,
                     "snapshots": None if snapshots is None else snapshots.to_dict(),
                     "checkpoints": checkpoints.to_dict(), "flush": flush.to_dict(),
-                    "stage": 0, "stage_starts": []}
+                    "stage": 0, "stage_starts": [], "run_id": self.run_id}
         output = open_output(self, Path(out), settings, create=True, overwrite=overwrite)
         return run_stages(self, progress, output, None)
 
     def resume(self, out, progress=None, *, snapshots=None, checkpoints=None, flush=None,
-               checkpoint=None):
+               checkpoint=None, extend=False):
         """Continue a run streamed to ``out`` from its checkpoint (see
-        :func:`spectralcell.setups.resume`, which also rebuilds the Run).
+        :func:`spectralcell.setups.resume`, which also rebuilds the Run and
+        checks that the checkpoint belongs to ``out``).
         Schedules given here replace those of the checkpoint from now on;
         ``checkpoint`` is what :func:`~spectralcell.streaming.read_checkpoint`
-        returned, if read already."""
+        returned, if read already. ``extend``: the run is finished and goes
+        on to ``t_end`` (its last stage ends there; a last stage that ended
+        at equilibrium continues in time without the equilibrium test)."""
         from .integration import History
         from .streaming import ResultStream, checkpoint_path, read_checkpoint
 
@@ -200,6 +210,9 @@ class Run:
             checkpoint = read_checkpoint(checkpoint_path(out))
         state, counters, settings, counts, series = checkpoint
         settings = {**settings, "t_end": self.t_end}
+        if extend:
+            settings["extended"] = {"equilibrium": not counters["converged"]}
+        self.run_id, self.extension = settings.get("run_id"), settings.get("extended")
         for name, schedule in (("snapshots", snapshots), ("checkpoints", checkpoints),
                                ("flush", flush)):
             if schedule is not None:
@@ -213,7 +226,8 @@ class Run:
         output = open_output(self, out, settings, create=False)
         return run_stages(self, progress, output, history, stage=settings.get("stage", 0),
                           stage_starts=settings.get("stage_starts", []),
-                          stage_converged=settings.get("stage_converged", []))
+                          stage_converged=settings.get("stage_converged", []),
+                          elapsed_before=float(settings.get("wall_time", 0.0)))
 
 
 # -- the streamed output -------------------------------------------------------------
@@ -233,6 +247,8 @@ def stream_template(run: Run) -> dict:
         fields[name] = (f"displacement {name}", "µm")
     attrs = io.global_attributes(title=run.title, setup=run.setup, model=model,
                                  parameters=run.parameter_record())
+    if run.run_id is not None:
+        attrs["run_id"] = run.run_id
     return {"coords": coords, "field_names": fields, "series": run.schema().units(),
             "attrs": attrs}
 
@@ -300,11 +316,11 @@ def write_final(dataset, path):
 
 
 def run_stages(run: Run, progress, output, history, stage=0, stage_starts=(),
-               stage_converged=()):
+               stage_converged=(), elapsed_before=0.0):
     """Integrate the run's stages from ``stage`` on, post-process and (with
     ``output``) write the final dataset; returns it. ``stage_starts`` and
-    ``stage_converged`` are those of the stages done or begun already (a
-    resumed run)."""
+    ``stage_converged`` are those of the stages done or begun already, and
+    ``elapsed_before`` the wall time of the earlier parts (a resumed run)."""
     from .integration import History
     from .stepping import NonFiniteError
 
@@ -315,7 +331,7 @@ def run_stages(run: Run, progress, output, history, stage=0, stage_starts=(),
     run._memory_snapshots = [run.state] if output is None and run.stages else None
     _replay_begun_stages(run)
     history = History() if history is None else history
-    start = _time.perf_counter()
+    start = _time.perf_counter() - elapsed_before
     try:
         state, history = _integrate_stages(run, progress, output, history, stage)
     except NonFiniteError as error:
@@ -355,13 +371,15 @@ def _integrate_stages(run: Run, progress, output, history, first: int):
         if index >= len(run.stage_starts):  # the stage begins now
             state = _begin_stage(run, current, state, history, output)
         end = run.stage_starts[index] + current.duration
-        if index == len(stages) - 1 and not run.stages:
+        until = current.until_equilibrium
+        if index == len(stages) - 1 and (not run.stages or run.extension is not None):
             end = run.t_end
-        state, history = integrate(run.stepper, state, end,
-                                   until_equilibrium=current.until_equilibrium,
+            until = until and (run.extension is None or run.extension["equilibrium"])
+        state, history = integrate(run.stepper, state, end, until_equilibrium=until,
                                    diagnostics=diagnostics, progress=progress,
                                    output=output, history=history)
-        run.stage_converged.append(bool(history.converged))
+        # an extended stage replaces its entry
+        run.stage_converged[index:] = [bool(history.converged)]
         if output is not None:
             output.run_settings.update(stage_converged=run.stage_converged)
         snapshots = run._memory_snapshots
@@ -400,6 +418,8 @@ def _dataset(run: Run, output, state, history, elapsed):
     """The set-up's dataset, with the snapshots: those of the stream (read
     from the file: fields are not kept in memory) or those kept in memory."""
     dataset = run.postprocess(run, state, history, elapsed)
+    if run.run_id is not None:
+        dataset.attrs["run_id"] = run.run_id
     if output is not None:
         for name, variable in output.stream.snapshots().items():
             dataset[name] = variable

@@ -49,6 +49,7 @@ import hashlib
 import json
 import logging
 import math
+import sys
 import time as _time
 from dataclasses import dataclass
 from pathlib import Path
@@ -456,6 +457,9 @@ class StreamingOutput:
         #: (step, time) of the state last saved in the checkpoint, or None before the first
         self.checkpointed = None
         self._position = (0, 0.0)
+        #: wall time of the earlier parts of a resumed run (their checkpoints' ``wall_time``)
+        self._elapsed_before = float(run_settings.get("wall_time", 0.0))
+        self._started = _time.monotonic()
 
     def snapshot_fields(self, state) -> dict:
         fields = {"rho": state.rho, "psi": state.psi}
@@ -495,12 +499,26 @@ class StreamingOutput:
 
     def finish(self, state, history):
         """At the end of integrate(): a snapshot of the final state, flush,
-        and a final checkpoint (so that the run can be extended)."""
+        and a final checkpoint (so that the run can be extended). Called
+        while a KeyboardInterrupt is handled, it is :meth:`interrupt`."""
+        if isinstance(sys.exc_info()[1], KeyboardInterrupt):
+            return self.interrupt(state, history)
         if self.last_snapshot_time != state.time:
             self._snapshot(state)
         self.flush()
         if self.checkpoint_schedule is not None:
             self.checkpoint(state, history)
+
+    def interrupt(self, state, history):
+        """An interrupted run: the checkpoint of ``state`` first, then a
+        snapshot of it that the checkpoint does not count, so the file shows
+        where the run stopped and resume drops the snapshot (an uninterrupted
+        run has none there)."""
+        if self.checkpoint_schedule is not None:
+            self.checkpoint(state, history)
+        if self.last_snapshot_time != state.time:
+            self._snapshot(state)
+        self.flush()
 
     # -- actions ----------------------------------------------------------------
     def flush(self):
@@ -518,7 +536,9 @@ class StreamingOutput:
         path = checkpoint_path(self.stream.path)
         try:
             # the History holds the records the file holds (flushed above)
-            write_checkpoint(path, state, history, run_settings=self.run_settings,
+            elapsed = self._elapsed_before + _time.monotonic() - self._started
+            write_checkpoint(path, state, history,
+                             run_settings={**self.run_settings, "wall_time": elapsed},
                              stream_counts=(self.records, self.snapshot_count),
                              series=history.arrays(self.records))
         except OSError as error:

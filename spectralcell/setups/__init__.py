@@ -72,10 +72,20 @@ def spec(name: str) -> SetupSpec:
 
 
 def from_dataset(dataset) -> Run:
-    """Rebuild the Run that produced a result dataset (from its ``parameters``)."""
+    """Rebuild the Run that produced a result dataset (from its ``parameters``).
+    ValueError if the dataset is not a spectralcell result (no ``setup`` or
+    ``parameters`` attribute)."""
     from ..io import parameters_of
 
-    return get(dataset.attrs["setup"])(**parameters_of(dataset)["setup"])
+    missing = [name for name in ("setup", "parameters") if name not in dataset.attrs]
+    if missing:
+        raise ValueError(f"the dataset has no {' or '.join(repr(m) for m in missing)} "
+                         "attribute: not a spectralcell result")
+    recorded = parameters_of(dataset)
+    if not isinstance(recorded, dict) or "setup" not in recorded:
+        raise ValueError("the dataset's 'parameters' attribute has no set-up parameters: "
+                         "not a spectralcell result")
+    return get(dataset.attrs["setup"])(**recorded["setup"])
 
 
 __all__ = ["Run", "RunFailed", "Parameter", "SetupSpec", "adhered_disk", "adhesion_failure",
