@@ -18,8 +18,9 @@ run that was stopped or killed (or extends a finished one with --t-end).
 ``plot`` draws a result file's standard figure or one of its variables,
 ``info`` describes it; both read files that a run is still streaming to.
 
-Errors in the input (unknown set-ups or parameters, bad values) are printed
-without a traceback and exit with status 2.
+Errors in the input (unknown set-ups or parameters, bad values, output
+paths that cannot be written) are printed without a traceback and exit
+with status 2, before the first step (:mod:`spectralcell.paths`).
 """
 
 from __future__ import annotations
@@ -31,6 +32,7 @@ import sys
 from pathlib import Path
 
 from . import __version__, setups
+from .paths import OutputPathError, check_output_dir, check_output_file
 from .results import ResultFileError, describe, open_result
 
 
@@ -66,8 +68,26 @@ def _parse_settings(setup: str, items: list[str]) -> dict:
     values = {}
     for item in items:
         name, text = _named_option("--set", item, setup, declared, "NAME=VALUE")
-        values[name] = _parse_value(declared[name], text)
+        value = _parse_value(declared[name], text)
+        if name in values and values[name] != value:
+            raise UsageError(f"--set {name} given twice ({values[name]} and {value}); "
+                             "give it once")
+        values[name] = value
     return values
+
+
+def _grid_option(args, values: dict):
+    """``--grid N`` into the set-up's ``values``; refused when ``--set grid=``
+    gives another grid (neither silently wins)."""
+    if args.grid is None:
+        return
+    if "grid" in values and values["grid"] != args.grid:
+        raise UsageError(f"--grid {args.grid} and --set grid={values['grid']} disagree; "
+                         "give the grid once")
+    try:
+        values["grid"] = setups.parameters(args.setup)["grid"].validate(args.grid)
+    except (ValueError, TypeError) as error:
+        raise UsageError(str(error)) from None
 
 
 def _allowed(parameter) -> str:
@@ -107,16 +127,10 @@ def _command_run(args) -> int:
     if args.setup not in setups.REGISTRY:
         raise UsageError(f"unknown set-up {args.setup!r}; valid: {', '.join(setups.names())}")
     values = _parse_settings(args.setup, args.set or [])
-    if args.grid is not None:
-        try:
-            values["grid"] = setups.parameters(args.setup)["grid"].validate(args.grid)
-        except (ValueError, TypeError) as error:
-            raise UsageError(str(error)) from None
+    _grid_option(args, values)
     out = Path(args.out or f"{args.setup}.nc")
     png = None if args.no_png else Path(args.png or out.with_suffix(".png"))
-    for path in (out, png):
-        if path is not None and path.exists() and not args.overwrite:
-            raise UsageError(f"{path} exists; pass --overwrite to replace it")
+    _check_outputs(out, png, args.overwrite)
     try:
         run = setups.get(args.setup)(**values)
     except (ValueError, TypeError) as error:
@@ -127,6 +141,17 @@ def _command_run(args) -> int:
                                                  overwrite=args.overwrite, snapshots=snapshots,
                                                  checkpoints=checkpoints),
                     out, png, args)
+
+
+def _check_outputs(out, png, overwrite, result_option="--out"):
+    """Refuse, before anything runs, a result or figure path that cannot be
+    written (:mod:`spectralcell.paths`), and a figure that would replace
+    the result."""
+    check_output_file(out, result_option, overwrite)
+    if png is not None:
+        if png.resolve() == out.resolve():
+            raise UsageError(f"--png {png} is the result file itself")
+        check_output_file(png, "--png", overwrite)
 
 
 def _schedules(args):
@@ -195,6 +220,7 @@ def _command_resume(args) -> int:
     png = None if args.no_png else Path(args.png or out.with_suffix(".png"))
     if args.t_end is not None and not args.t_end > 0:
         raise UsageError(f"--t-end = {args.t_end} s must be > 0")
+    _check_outputs(out, png, True, "resume")  # both are rewritten: they belong to the run
     print(f"resuming {out}", file=sys.stderr)
     checkpoints, snapshots = _schedules(args)
 
@@ -234,12 +260,14 @@ def _command_sweep(args) -> int:
         raise UsageError(f"unknown set-up {args.setup!r}; valid: {', '.join(setups.names())}")
     swept = _parse_sweep(args.setup, args.param)
     fixed = _parse_settings(args.setup, args.set or [])
-    if args.grid is not None:
-        if "grid" in swept:
-            raise UsageError("grid is swept (--param grid=...); do not also give --grid")
-        fixed["grid"] = args.grid
+    if args.grid is not None and "grid" in swept:
+        raise UsageError("grid is swept (--param grid=...); do not also give --grid")
+    _grid_option(args, fixed)
     client, workers = _sweep_client(args)
-    out = Path(args.out or f"{args.setup}-sweep")
+    out = check_output_dir(args.out or f"{args.setup}-sweep", "--out")
+    if args.png and not args.no_png and (out.exists() or
+                                         Path(args.png).parent.resolve() != out.resolve()):
+        check_output_file(args.png, "--png", overwrite=True)  # a rerun redraws it
     try:
         sweeping.plan(args.setup, swept, fixed, out)
     except (ValueError, TypeError) as error:
@@ -330,11 +358,12 @@ def _command_plot(args) -> int:
         out = source.with_suffix(".png")
     if out.resolve() == source.resolve():
         raise UsageError(f"--out {out} is the result file itself")
-    if out.exists() and not args.overwrite:
-        raise UsageError(f"{out} exists; pass --overwrite to replace it (or --out PNG)")
     if args.time is not None and not args.var:
         raise UsageError("--time needs --var NAME: the field to show at that time (e.g. "
                          "--var rho)")
+    if out.exists() and out.is_file() and not args.overwrite:
+        raise UsageError(f"{out} exists; pass --overwrite to replace it (or --out PNG)")
+    check_output_file(out, "--out", args.overwrite)
     with open_result(source) as ds:
         try:
             plot.save_figure(ds, out, var=args.var, time=args.time)
@@ -494,7 +523,7 @@ def main(argv=None) -> int:
     except BrokenPipeError:  # `spectralcell list | head`: the reader has gone, not an error
         os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())
         return 0
-    except (UsageError, ResultFileError, FileExistsError) as error:
+    except (UsageError, ResultFileError, FileExistsError, OutputPathError) as error:
         print(f"spectralcell: error: {error}", file=sys.stderr)
         return 2
 

@@ -192,7 +192,7 @@ def run_point(setup: str, parameters: dict, path, checkpoint_every: float = 60.0
         if resumed:  # a failure while it runs (a full disk) fails the point, keeping both
             setups.resume(path, progress=False)
         else:
-            path.parent.mkdir(parents=True, exist_ok=True)
+            path.parent.mkdir(exist_ok=True)  # the sweep directory (a worker elsewhere)
             run = setups.get(setup)(**parameters)
             run.execute(progress=False, out=path, overwrite=True,
                         checkpoints=Schedule(wall=checkpoint_every))
@@ -294,7 +294,8 @@ def sweep(setup, parameters: Mapping[str, Sequence], *, fixed: Mapping | None = 
         Other set-up parameters, the same at every point (e.g. ``{"grid": 128}``).
     out : path, optional
         Directory of the point files, the manifest ``sweep.json`` and the
-        combined ``sweep.nc``; default ``SETUP-sweep`` here.
+        combined ``sweep.nc``; default ``SETUP-sweep`` here. Made if missing
+        (not its parents: a missing parent is refused, ``OutputPathError``).
     client : None, "sequential", str or distributed.Client
         None: start a ``dask.distributed`` LocalCluster of ``workers``
         processes with one thread each (closed at the end); ``"sequential"``:
@@ -319,15 +320,16 @@ def sweep(setup, parameters: Mapping[str, Sequence], *, fixed: Mapping | None = 
         also written to ``out/sweep.nc``.
     """
     from .params import check_number
+    from .paths import check_output_dir
 
     checkpoint_every = check_number("checkpoint_every", checkpoint_every, "s", 0.0, None,
                                     low_open=True)
     name, swept, points = plan(setup, parameters, fixed, out)
-    out = Path(out if out is not None else f"{name}-sweep")
+    out = check_output_dir(out if out is not None else f"{name}-sweep", "out =")
     _check_points(name, points)
     states = {p.path: _stored_state(p.path, p.parameters) for p in points}
     _refuse_foreign([p for p in points if states[p.path] == "foreign"], out)
-    out.mkdir(parents=True, exist_ok=True)
+    out.mkdir(exist_ok=True)  # the sweep directory only, never its parents
     fixed_record = {k: v for k, v in points[0].parameters.items() if k not in swept}
     outcome = _done_before(points, states, out)
     todo = [p for p in points if p.path not in outcome]
