@@ -66,3 +66,20 @@ def test_a_grid_that_resolves_the_width_keeps_it(name, grid, width):
 def test_a_given_width_is_never_changed():
     spec = setups.SPECS["adhered-disk"]
     assert spec.resolve({"grid": 64, "interface_width": 2.0})["interface_width"] == 2.0
+
+
+@pytest.mark.faults
+def test_a_layout_that_does_not_fit_the_widened_width_says_so_and_names_the_grid(ledger):
+    ledger.bad_input()
+    with pytest.raises(ValueError, match=r"do not fit.*widened from the set-up's 0.5 µm.*"
+                                         r"fit from grid = 160"):
+        setups.get("adhesion-pattern")(grid=64)
+
+
+def test_quick_grid_is_the_smallest_that_lays_out():
+    quick = {name: spec.quick_grid() for name, spec in setups.SPECS.items()}
+    assert quick == {"adhered-disk": 64, "adhesion-failure": 80, "adhesion-pattern": 160,
+                     "plate-compression": 64, "viscoelastic-compression": 64,
+                     "micropipette": 128}   # micropipette: its default grid is the smallest
+    # given parameters are kept: a smaller cell fits a smaller grid
+    assert setups.SPECS["adhesion-pattern"].quick_grid({"spot_radius": 0.5}) == 128

@@ -224,6 +224,9 @@ def check_interface_width(width: float, grid, points: int, length: float,
 #: set-up's width gets when the width is not given (a quick look)
 QUICK_WIDTH_SPACINGS = 2.5
 
+#: the grids :meth:`SetupSpec.quick_grid` tries, smallest first
+QUICK_GRIDS = (64, 80, 96, 128, 160, 192, 256)
+
 
 def grid_spacing(p: dict) -> float:
     """The grid spacing of resolved parameters, µm: the domain's length
@@ -379,6 +382,22 @@ class SetupSpec:
         return width_note(self.name, declared.default, p["interface_width"],
                           self.part_parameters(p))
 
+    def quick_grid(self, given: dict | None = None) -> int:
+        """The smallest grid of a quick look: the first of :data:`QUICK_GRIDS`
+        below the set-up's default grid at which its layout fits (the
+        parameters ``given`` kept, the width widened for the grid unless
+        given), else the default grid."""
+        given = {name: value for name, value in (given or {}).items() if name != "grid"}
+        default = self.parameters["grid"].default
+        for points in (g for g in QUICK_GRIDS if g < default):
+            try:
+                p = self.resolve({**given, "grid": points})
+                self.layout(Parts(self.part_parameters(p)))
+            except ValueError:
+                continue
+            return points
+        return default
+
     def build(self, p: dict) -> Parts:
         """The :class:`Parts` of resolved parameters ``p``."""
         from ..model import Model
@@ -409,8 +428,14 @@ class SetupSpec:
         from ..runner import Run
 
         p = self.resolve(parameters)
-        run = Run.from_spec(self, p)
         note = self.quick_width_note(p)
+        try:
+            run = Run.from_spec(self, p)
+        except ValueError as error:
+            if note is None:
+                raise
+            raise ValueError(f"{error}; {note}; the set-up's defaults fit from grid = "
+                             f"{self.quick_grid(parameters)}") from None
         if note is not None:
             logger.warning("%s", note)
             run.postprocess = _noted(run.postprocess, note)
