@@ -2,14 +2,18 @@
 contract (docs/api.md, 'The output contract').
 
 Every variable carries ``units`` and ``long_name``; the global attributes
-carry ``Conventions``, ``title``, ``setup``, ``spectralcell_version``,
-``fft_backend``, ``geometry`` and ``parameters`` (JSON of every parameter,
-enough to rebuild the run with :func:`spectralcell.setups.from_dataset`).
+carry ``Conventions``, ``title``, ``source``, ``history``, ``setup``,
+``spectralcell_version``, ``fft_backend``, ``geometry`` and ``parameters``
+(JSON of every parameter, enough to rebuild the run with
+:func:`spectralcell.setups.from_dataset`). Written files follow CF-1.10:
+coordinate variables carry no ``_FillValue`` and time axes the CF standard
+name ``time`` (checked with the IOOS compliance checker, tests/test_cf.py).
 """
 
 from __future__ import annotations
 
 import contextlib
+import datetime
 import json
 import os
 import tempfile
@@ -48,11 +52,21 @@ def field_dataset(state, model, stress_trace=None) -> xr.Dataset:
     return xr.Dataset(data, coords=coords)
 
 
+#: CF standard names (CF standard name table) of the variables that have
+#: one; the lab-frame lengths x, y, z, r and the fields have none
+STANDARD_NAMES = {"time": "time", "snapshot_time": "time"}
+
+
 def global_attributes(*, title, setup, model, parameters: dict) -> dict:
-    """Global attributes of the output contract."""
+    """Global attributes of the output contract (CF ``source`` and ``history``
+    included: the history line is the time this result was made)."""
+    made = datetime.datetime.now(datetime.timezone.utc).strftime("%Y-%m-%dT%H:%M:%SZ")
     return {
         "Conventions": "CF-1.10",
         "title": title,
+        "source": f"spectralcell {__version__}, set-up {setup} "
+                  f"({model.geometry.name}, phase-field mechanics simulation)",
+        "history": f"{made}: computed by spectralcell {__version__} (set-up {setup})",
         "setup": setup,
         "spectralcell_version": __version__,
         "fft_backend": model.fft.backend,
@@ -118,10 +132,27 @@ def write_netcdf(dataset: xr.Dataset, path, overwrite: bool = False,
     if path.exists() and not overwrite:
         raise FileExistsError(f"{path} exists; pass overwrite=True (CLI: --overwrite) "
                               "to replace it")
+    dataset = with_standard_names(dataset)
     encoding = {name: {"zlib": True, "complevel": 4}
                 for name, var in dataset.data_vars.items()
                 if var.dtype.kind == "f" and var.ndim >= 2}
+    # CF 2.5.1: coordinate variables must not have a _FillValue (xarray gives
+    # floating-point ones NaN unless told otherwise)
+    encoding.update({name: {"_FillValue": None} for name in dataset.coords})
     with atomic_path(path) as temporary:
         dataset.to_netcdf(temporary, engine="netcdf4", format="NETCDF4", encoding=encoding,
                           unlimited_dims=[d for d in (unlimited_dims or ()) if d in dataset.dims])
     return path
+
+
+def with_standard_names(dataset: xr.Dataset) -> xr.Dataset:
+    """``dataset`` with the CF ``standard_name`` of every variable in
+    :data:`STANDARD_NAMES` (a shallow copy; the data are not copied)."""
+    named = [name for name in STANDARD_NAMES
+             if name in dataset.variables and "standard_name" not in dataset[name].attrs]
+    if not named:
+        return dataset
+    dataset = dataset.copy()
+    for name in named:
+        dataset[name].attrs["standard_name"] = STANDARD_NAMES[name]
+    return dataset

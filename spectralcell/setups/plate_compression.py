@@ -349,7 +349,7 @@ def _contact_fit(ds, run, delta, force, per_length, keep, contact_radius, scalar
     else:
         ds.attrs["contact_fit"] = ("plane-strain cylinder: δ = a (F/L) ln(B/sqrt(F/L)), "
                                    "E_eff = 4(1 − ν²)/(π a)")
-        scalars["contact_law_scale"] = (fit["scale"], "(nN/µm)^½", "B of the cylinder law")
+        scalars["contact_law_scale"] = (fit["scale"], "(nN/µm)^0.5", "B of the cylinder law")
     scalars.update({
         "effective_modulus": (fit["effective_modulus"], "kPa", "E_eff of the contact-law fit"),
         "effective_modulus_error": (fit["effective_modulus_error"], "kPa",
