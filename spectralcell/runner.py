@@ -377,7 +377,8 @@ def _integrate_stages(run: Run, progress, output, history, first: int):
             until = until and (run.extension is None or run.extension["equilibrium"])
         state, history = integrate(run.stepper, state, end, until_equilibrium=until,
                                    diagnostics=diagnostics, progress=progress,
-                                   output=output, history=history)
+                                   output=output, history=history,
+                                   label=stage_label(run, index))
         # an extended stage replaces its entry
         run.stage_converged[index:] = [bool(history.converged)]
         if output is not None:
@@ -386,6 +387,14 @@ def _integrate_stages(run: Run, progress, output, history, first: int):
         if snapshots is not None and state.time != snapshots[-1].time:
             snapshots.append(state)
     return state, history
+
+
+def stage_label(run: Run, index: int) -> str:
+    """The progress bar's label of stage ``index``: the set-up's name, and
+    for a staged run the stage's name and number."""
+    if not run.stages:
+        return run.setup
+    return f"{run.setup}: {run.stages[index].name} ({index + 1}/{len(run.stages)})"
 
 
 def _begin_stage(run: Run, stage, state, history, output):

@@ -267,3 +267,25 @@ def test_damaged_or_foreign_checkpoint_is_refused(ledger, tmp_path):
     truncated.write_bytes(checkpoint.read_bytes()[:2000])
     with pytest.raises(ValueError, match="cannot be read as a checkpoint"):
         read_checkpoint(truncated)
+
+
+def test_each_stage_is_integrated_under_its_label(monkeypatch):
+    """integrate() gets the stage's name and number for its progress bar."""
+    from spectralcell import integration
+
+    labels, original = [], integration.integrate
+
+    def recording(*args, label=None, **kwargs):
+        labels.append(label)
+        return original(*args, label=label, **kwargs)
+
+    monkeypatch.setattr(integration, "integrate", recording)
+    run = sc.setups.adhesion_failure(grid=64, domain_size=28.0, hexagon_edge=8.0,
+                                     nucleus_radius=3.0, interface_width=1.0,
+                                     contraction_duration=0.02, relaxation_duration=0.02)
+    run.execute(progress=False)
+    names = [stage.name for stage in run.stages]
+    assert labels == [f"adhesion-failure: {name} ({i + 1}/{len(names)})"
+                      for i, name in enumerate(names)]
+    sc.setups.adhered_disk(**SMALL, t_end=0.01).execute(progress=False)
+    assert labels[-1] == "adhered-disk"

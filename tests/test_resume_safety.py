@@ -104,6 +104,19 @@ def test_a_run_stopped_at_equilibrium_is_extended_in_time(finished, tmp_path):
     assert _digests(out) == before
 
 
+def test_a_staged_run_is_extended_in_its_last_stage(tmp_path):
+    """A staged run's t_end is its stages'; a later t_end lengthens the last stage."""
+    out = tmp_path / "staged.nc"
+    short = sc.setups.adhesion_failure(
+        grid=64, domain_size=28.0, hexagon_edge=8.0, nucleus_radius=3.0, interface_width=1.0,
+        contraction_duration=0.02, relaxation_duration=0.02).execute(progress=False, out=out)
+    longer = sc.setups.resume(out, t_end=0.07, progress=False)
+    n = short.sizes["time"]
+    assert float(longer.time[-1]) == pytest.approx(0.07) and longer.sizes["time"] > n
+    np.testing.assert_array_equal(longer.stage.values[:n], short.stage.values)
+    assert set(longer.stage.values[n:]) == {float(short.stage.values[-1])}
+
+
 def _foreign_checkpoints(tmp_path, out):
     """Checkpoints of other runs: another set-up, other parameters, the same
     parameters but another run."""
