@@ -536,3 +536,28 @@ def test_cli_errors_list_what_is_valid(argv, match, capsys, tmp_path):
     assert cli.main(argv + ["--out", str(tmp_path / "x.nc")] if argv[0] == "run" else argv) == 2
     err = capsys.readouterr().err
     assert re.search(match, err), err
+
+
+@pytest.mark.faults
+@pytest.mark.parametrize("setup", sorted(SMALL))
+@pytest.mark.parametrize("assignment, name", [("stiffness_ratio=1e308", "stiffness_ratio"),
+                                              ("stiffness_ratio=1001", "stiffness_ratio")])
+def test_cli_unbounded_ratios_refused_with_their_range(ledger, setup, assignment, name, capsys,
+                                                        tmp_path, monkeypatch):
+    """A ratio far beyond physics is refused before the first step, naming the
+    parameter and its range (issue 20: it used to fail at step 1 with numpy
+    warnings)."""
+    monkeypatch.chdir(tmp_path)
+    ledger.bad_input()
+    assert cli.main(["run", setup, "--set", assignment, "--grid", "64"]) == 2
+    err = capsys.readouterr().err
+    assert "Traceback" not in err and f"< {name} <= 1000" in err, err
+    assert not any(tmp_path.iterdir())
+
+
+@pytest.mark.faults
+def test_cli_wall_factor_bounded(ledger, capsys, tmp_path, monkeypatch):
+    monkeypatch.chdir(tmp_path)
+    ledger.bad_input()
+    assert cli.main(["run", "micropipette", "--set", "wall_factor=1e300"]) == 2
+    assert "0.0 < wall_factor <= 10" in capsys.readouterr().err

@@ -27,7 +27,7 @@ from .spec import (Parameter, SetupSpec, add_cell_diagnostics, cell_from, check_
 NAME = "adhered-disk"
 
 PARAMETERS = table(
-    Parameter("stiffness_ratio", 10.0, "1", 0.0, None, low_open=True, doc="E_N/E_C"),
+    Parameter("stiffness_ratio", 10.0, "1", 0.0, 1000.0, low_open=True, doc="E_N/E_C"),
     Parameter("nucleus_radius_ratio", 0.5, "1", 0.0, 1.0, low_open=True, high_open=True,
               doc="R_N/R_C"),
     Parameter("ring_radius_ratio", 0.0, "1", 0.0, 1.0, high_open=True,

@@ -35,7 +35,7 @@ from .spec import (Parameter, SetupSpec, add_cell_diagnostics, check_interface_w
 NAME = "adhesion-failure"
 
 PARAMETERS = table(
-    Parameter("stiffness_ratio", 10.0, "1", 0.0, None, low_open=True, doc="E_N/E_C"),
+    Parameter("stiffness_ratio", 10.0, "1", 0.0, 1000.0, low_open=True, doc="E_N/E_C"),
     Parameter("grid", 256, "1", 16, 8192, integer=True,
               doc="grid points per side (the model: 512)"),
     field_parameter(Cell, "active_stress", default=0.4, doc="σ0 (the model: σ0/E_C = 0.4)"),

@@ -27,7 +27,7 @@ from .spec import (Parameter, SetupSpec, add_cell_diagnostics, check_interface_w
 NAME = "adhesion-pattern"
 
 PARAMETERS = table(
-    Parameter("stiffness_ratio", 1.0, "1", 0.0, None, low_open=True, doc="E_N/E_C"),
+    Parameter("stiffness_ratio", 1.0, "1", 0.0, 1000.0, low_open=True, doc="E_N/E_C"),
     Parameter("nucleus_shift", 0.0, "µm", None, None,
               doc="shift of the nucleus centre along x (the model: 0 or 1.5 R_N = 7.5 µm)"),
     field_parameter(Cell, "active_stress", default=0.4,

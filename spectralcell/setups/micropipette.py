@@ -78,7 +78,7 @@ NAME = "micropipette"
 OBSTACLE_DIFFUSION = 0.625
 
 PARAMETERS = table(
-    Parameter("stiffness_ratio", 1.0, "1", 0.0, None, low_open=True, doc="E_N/E_C"),
+    Parameter("stiffness_ratio", 1.0, "1", 0.0, 1000.0, low_open=True, doc="E_N/E_C"),
     Parameter("nucleus_volume_fraction", 0.125, "1", 0.0, 1.0, low_open=True,
               high_open=True, doc="V_N/V_C: R_N = R_C (V_N/V_C)^(1/3) (the model: 0.125, 0.3)"),
     Parameter("pipette_radius_ratio", 2.0 / 3.0, "1", 0.0, 2.0, low_open=True,
@@ -87,7 +87,7 @@ PARAMETERS = table(
               doc="|ΔP|/E_C of the suction, ΔP = −pressure_ratio·E_C (the model: 0.5, 0.75, "
                   "1)"),
     Parameter("bead_adhesion", 5.0, "nN/µm²", 0.0, None, doc="Y_b of the bead's spring"),
-    Parameter("wall_factor", 2.1, "1", 0.0, None, low_open=True,
+    Parameter("wall_factor", 2.1, "1", 0.0, 10.0, low_open=True,
               doc="ζ of Theret's E = (3ζ/2π)|ΔP|R_p/ΔL_p"),
     *material_parameters("axisymmetric", poisson_ratio={"default": 0.48, "high_open": True}),
     Parameter("excluded_volume", 6.0, "kPa", 0.0, None, low_open=True,

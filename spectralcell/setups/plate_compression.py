@@ -62,7 +62,7 @@ OBSTACLE_DIFFUSION = 0.625
 PARAMETERS = table(
     Parameter("geometry", "axisymmetric", choices=("axisymmetric", "plane-strain"),
               doc="axisymmetric: a sphere; plane-strain: the cross-section of a cylinder"),
-    Parameter("stiffness_ratio", 1.0, "1", 0.0, None, low_open=True, doc="E_N/E_C"),
+    Parameter("stiffness_ratio", 1.0, "1", 0.0, 1000.0, low_open=True, doc="E_N/E_C"),
     Parameter("nucleus_volume_fraction", 0.125, "1", 0.0, 1.0, low_open=True,
               high_open=True,
               doc="V_N/V_C of the sphere: R_N = R_C (V_N/V_C)^(1/3) in both geometries"),
