@@ -217,6 +217,13 @@ def _command_resume(args) -> int:
 
     if not checkpoint_path(out).exists():
         raise UsageError(f"no checkpoint {checkpoint_path(out)}: nothing to resume")
+    if args.t_end is None:
+        from .setups.base import finished_message
+
+        finished = finished_message(out)
+        if finished is not None:  # nothing written, the figure not redrawn
+            print(f"spectralcell: {finished}", file=sys.stderr)
+            return 0
     png = None if args.no_png else Path(args.png or out.with_suffix(".png"))
     if args.t_end is not None and not args.t_end > 0:
         raise UsageError(f"--t-end = {args.t_end} s must be > 0")

@@ -69,8 +69,8 @@ PNG_AND_OUT = [
     # the figure over the result
     (["run", "adhered-disk", "--out", "x.nc", "--png", "x.nc"], "x.nc", "result file itself"),
     # resume's figure, plot's figure
-    (["resume", "a.nc", "--png", "no/x.png"], "--png no/x.png", "does not exist"),
-    (["resume", "a.nc", "--png", "d"], "--png d", "is a directory"),
+    (["resume", "a.nc", "--t-end", "1", "--png", "no/x.png"], "--png no/x.png", "does not exist"),
+    (["resume", "a.nc", "--t-end", "1", "--png", "d"], "--png d", "is a directory"),
     (["plot", "a.nc", "--out", "no/x.png"], "--out no/x.png", "does not exist"),
     (["plot", "a.nc", "--out", "d", "--overwrite"], "--out d", "is a directory"),
     (["plot", "a.nc", "--var", "rho", "--out", "no/x.png"], "no/x.png", "does not exist"),

@@ -119,11 +119,14 @@ def test_cli_list(capsys):
     (["run", "adhered-disk", "--set", "dt=__import__('os').getcwd()"], "dt"),
     (["run", "adhered-disk", "--set", "stiffness_ratio"], "NAME=VALUE"),
     (["run", "adhered-disk", "--set", "poisson_ratio=0.7"], "poisson_ratio"),
-    (["run", "adhered-disk", "--grid", "64"], "interface_width"),
+    (["run", "adhered-disk", "--grid", "64", "--set", "interface_width=0.5"],
+     "interface_width"),
     (["list", "nope"], "valid"),
 ])
 @pytest.mark.faults
-def test_cli_errors_exit_2_without_traceback(ledger, argv, match, capsys):
+def test_cli_errors_exit_2_without_traceback(ledger, argv, match, capsys, tmp_path,
+                                             monkeypatch):
+    monkeypatch.chdir(tmp_path)  # no result file of an earlier run in the way
     ledger.bad_input()
     assert cli.main(argv) == 2
     err = capsys.readouterr().err
@@ -145,6 +148,13 @@ def test_cli_run_writes_files_and_refuses_overwrite(tmp_path, capsys):
     assert cli.main(argv) == 2
     assert "--overwrite" in capsys.readouterr().err
     assert out.stat().st_mtime_ns == before
+    # resuming the finished run says so and rewrites neither the file nor its figure
+    png_before = out.with_suffix(".png").stat().st_mtime_ns
+    assert cli.main(["resume", str(out), "--no-progress"]) == 0
+    captured = capsys.readouterr()
+    assert "is complete" in captured.err and "wrote" not in captured.out
+    assert out.stat().st_mtime_ns == before
+    assert out.with_suffix(".png").stat().st_mtime_ns == png_before
 
 
 def test_console_script_help():
