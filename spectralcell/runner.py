@@ -454,7 +454,7 @@ def complete_dataset(ds, run: Run, history, elapsed, scalars: dict, diagnostic_u
     common = {
         "steps": (history.steps, "1", "time steps taken"),
         "fft_count": (history.ffts, "1", "FFTs performed (estimate from the step structure)"),
-        "wall_time": (elapsed, "s", "wall-clock time of the run"),
+        "wall_time": (elapsed, "s", "wall-clock time of the run (of all its parts, resumed)"),
         "converged": (int(history.converged), "1",
                       "1 if the (last) equilibrium test was met"),
         "final_residual": (history.final_residual, "1",

@@ -429,7 +429,10 @@ class StreamingOutput:
         saved (always the initial and the final state; None: only those),
         when a checkpoint is written (None: never).
     run_settings : dict
-        Saved in the checkpoint (set-up name, parameters, t_end, schedules).
+        Saved in the checkpoint (set-up name, parameters, ``run_id``, t_end,
+        schedules), with ``wall_time``: the wall time of the run up to the
+        checkpoint (that of the earlier parts, ``run_settings["wall_time"]``
+        of a resumed run, included).
     displacement_names : tuple of str
     columns : slice
         The grid columns saved (axial symmetry: the half-plane r > 0).

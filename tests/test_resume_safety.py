@@ -117,7 +117,7 @@ def test_a_staged_run_is_extended_in_its_last_stage(tmp_path):
     assert set(longer.stage.values[n:]) == {float(short.stage.values[-1])}
 
 
-def _foreign_checkpoints(tmp_path, out):
+def _foreign_checkpoints():
     """Checkpoints of other runs: another set-up, other parameters, the same
     parameters but another run."""
     yield "set-up", sc.setups.adhesion_pattern(
@@ -135,7 +135,7 @@ def test_a_checkpoint_of_another_run_is_refused(ledger, tmp_path):
     out = tmp_path / "a.nc"
     sc.setups.adhered_disk(**dict(TIMED, t_end=0.02)).execute(progress=False, out=out)
     result = _sha(out)
-    for what, other in _foreign_checkpoints(tmp_path, out):
+    for what, other in _foreign_checkpoints():
         other_out = tmp_path / f"other-{what}.nc"
         other.execute(progress=False, out=other_out)
         os.replace(checkpoint_path(other_out), checkpoint_path(out))
@@ -145,6 +145,7 @@ def test_a_checkpoint_of_another_run_is_refused(ledger, tmp_path):
             sc.setups.resume(out, t_end=1.0, progress=False)
         ledger.intact(_sha(out) == result and _sha(checkpoint_path(out)) == foreign,
                       f"a result beside a checkpoint of another {what}")
+        assert sc.setups.base.finished_message(out) is None  # resume would refuse
         from spectralcell.cli import main
 
         assert main(["resume", str(out), "--no-png", "--no-progress"]) == 2

@@ -46,12 +46,12 @@ def resume(out, *, t_end=None, progress=None, snapshots=None, checkpoints=None, 
 
     out = Path(out)
     checkpoint = read_checkpoint(checkpoint_path(out))
-    state, counters, settings, counts = checkpoint[:4]
+    state, _, settings, counts = checkpoint[:4]
     result = _stored_result(out, counts)
     _check_belongs(out, result, settings, counts)
     finished = result is not None and result["status"] in FINISHED
     if finished and t_end is None:
-        logger.warning("%s", finished_message(out))
+        logger.warning("%s", _complete_line(out, result))
         with xr.open_dataset(out, engine="netcdf4") as ds:
             return ds.load()
     if t_end is not None:
@@ -71,15 +71,25 @@ FINISHED = ("completed", "stopped at t_end before equilibrium")
 
 
 def finished_message(out):
-    """A line saying the run in ``out`` is finished, or None if it is not
-    (not there, unreadable, still running, failed)."""
-    from ..streaming import _readable_counts
+    """The line :func:`resume` logs for a finished run in ``out`` that it
+    leaves as it is; None where resume has something to do or to refuse
+    (no result file or checkpoint, a damaged or foreign checkpoint, a run
+    still running or failed)."""
+    from ..streaming import checkpoint_path, read_checkpoint
 
     out = Path(out)
-    if not out.exists() or _readable_counts(out) is None:
+    try:
+        _, _, settings, counts, _ = read_checkpoint(checkpoint_path(out))
+        result = _stored_result(out, counts)
+        _check_belongs(out, result, settings, counts)
+    except (ValueError, OSError):
         return None
-    result = _result_attributes(out)
-    if result["status"] not in FINISHED:
+    return _complete_line(out, result)
+
+
+def _complete_line(out, result):
+    """The line saying the run is complete, or None if it is not finished."""
+    if result is None or result["status"] not in FINISHED:
         return None
     return (f"{out} is complete ({result['status']} at t = {result['end']:.6g} s): nothing to "
             f"resume, the file is left as it is; extend the run with t_end > "
@@ -119,6 +129,9 @@ def _stored_result(out, counts):
                 return {**result, "path": candidate}
     if not out.exists() and not mirror.exists():
         return None
+    if not out.exists():
+        raise ValueError(f"{mirror} cannot be read as a result file: it is left as it is; "
+                         f"move it away to resume {out} from the checkpoint alone")
     raise ValueError(f"{out} cannot be read as a result file and has no readable mirror: "
                      f"it is left as it is; move it away to resume from the checkpoint "
                      f"alone (the time series are rebuilt, without snapshots)")
