@@ -75,13 +75,38 @@ _pyplot = pyplot   # the name the experiments' scripts and the tests use
 # -- labels ----------------------------------------------------------------------------
 
 
-def label(variable, width=48) -> str:
-    """Axis label ``long_name [units]`` of a variable (no unit when it is
-    dimensionless, ``"1"``), wrapped to lines of ``width`` characters."""
-    name = variable.attrs.get("long_name", variable.name)
+def label(variable, width=None) -> str:
+    """Axis label ``name [units]`` of a variable on one line (no unit when it
+    is dimensionless, ``"1"``). The name is the ``long_name`` up to its first
+    ``": "`` (names such as ``"r_C: radius of ..."`` lead with their symbol);
+    ``width`` wraps a long name, never inside the unit."""
+    name = str(variable.attrs.get("long_name", variable.name)).split(": ")[0]
     unit = variable.attrs.get("units", "")
-    text = str(name) if unit in ("", "1", None) else f"{name} [{unit}]"
-    return textwrap.fill(text, width) if width else text
+    if unit in ("", "1", None):
+        return textwrap.fill(name, width) if width else name
+    unit = f"[{unit}]".replace(" ", "\N{NO-BREAK SPACE}")
+    return textwrap.fill(f"{name} {unit}", width, break_long_words=False) if width \
+        else f"{name} {unit}"
+
+
+#: a field whose values of the minority sign stay below this fraction of its
+#: largest magnitude is one-signed (the tails of a tanh edge, round-off)
+ONE_SIGNED_TOLERANCE = 0.02
+
+
+def colour_scale(values):
+    """``(limits, cmap, extend)`` of a field's map: a sequential map from 0 for
+    a one-signed field (``YlOrRd`` for ≥ 0, ``YlGnBu_r`` for ≤ 0; values of
+    the other sign below :data:`ONE_SIGNED_TOLERANCE` of the largest are
+    clipped, shown by the colour bar's arrow), else a diverging map centred
+    on 0 (white at 0)."""
+    low, high = float(np.nanmin(values)), float(np.nanmax(values))
+    span = max(abs(low), abs(high)) or 1.0
+    if low >= -ONE_SIGNED_TOLERANCE * span:
+        return (0.0, span), "YlOrRd", "min" if low < 0 else "neither"
+    if high <= ONE_SIGNED_TOLERANCE * span:
+        return (-span, 0.0), "YlGnBu_r", "max" if high > 0 else "neither"
+    return (-span, span), "RdBu_r", "neither"
 
 
 def stress_scale(ds):
@@ -116,11 +141,12 @@ def field_map(ds, var="stress_trace", ax=None, scale=None, scale_label=None, cma
         ``long_name [units]``).
     cmap : str, optional
         Colour map (default: ``viridis`` for the phase fields ``rho`` and
-        ``psi``, else ``RdBu_r``).
+        ``psi``, else :func:`colour_scale`'s: sequential for a one-signed
+        field, diverging about 0 for a two-signed one).
     limits : (float, float), optional
         Colour range (after ``scale``), to put several maps on one scale;
-        default: the phase fields' range, for the other fields symmetric
-        about 0 (white at 0).
+        default: the phase fields' range, else :func:`colour_scale`'s (from
+        0 for a one-signed field, symmetric about 0 for a two-signed one).
     time : float, optional
         Show the snapshot nearest this time (s) instead of the final state
         (its time goes into the title). A dataset without the final fields
@@ -148,16 +174,10 @@ def field_map(ds, var="stress_trace", ax=None, scale=None, scale_label=None, cma
         x = np.concatenate([-x[::-1], x])
         values, rho, psi = (np.concatenate([a[:, ::-1], a], axis=1)
                             for a in (values, rho, psi))
-    # a phase field runs from 0 to 1; for the others (stress, displacement)
-    # 0 means something: a diverging map, white at 0
-    phase = var in ("rho", "psi")
-    if limits is None and not phase:
-        limit = float(np.nanmax(np.abs(values))) or 1.0
-        limits = (-limit, limit)
+    limits, cmap, extend = _map_colours(values, var, limits, cmap)
     vmin, vmax = limits if limits is not None else (None, None)
-    cmap = cmap or ("viridis" if phase else "RdBu_r")
     mesh = ax.pcolormesh(x, y, values, shading="auto", cmap=cmap, vmin=vmin, vmax=vmax)
-    ax.figure.colorbar(mesh, ax=ax, label=scale_label or label(field, width=40))
+    ax.figure.colorbar(mesh, ax=ax, label=scale_label or label(field), extend=extend)
     ax.contour(x, y, rho, levels=[0.5], colors="k", linewidths=1.2)
     if np.nanmax(psi) > 0.5:
         ax.contour(x, y, psi, levels=[0.5], colors="k", linewidths=1.0, linestyles="--")
@@ -170,6 +190,28 @@ def field_map(ds, var="stress_trace", ax=None, scale=None, scale_label=None, cma
                      f"{source.attrs['snapshot_index'] + 1} of "
                      f"{source.attrs['snapshot_count']}{asked})", fontsize=10)
     return ax
+
+
+def _map_colours(values, var, limits, cmap):
+    """``(limits, cmap, extend)`` of :func:`field_map`: a phase field runs from
+    0 to 1 (``viridis``); for the others (stress, displacement) 0 means
+    something: sequential from 0 if one-signed, else diverging about 0."""
+    if var in ("rho", "psi"):
+        return limits, cmap or "viridis", "neither"
+    auto_limits, auto_cmap, extend = colour_scale(values)
+    if limits is None:
+        limits = auto_limits
+    else:
+        extend = _extend(values, limits)
+    return limits, cmap or (auto_cmap if 0 in limits else "RdBu_r"), extend
+
+
+def _extend(values, limits) -> str:
+    """The colour bar's arrows for ``values`` drawn on ``limits``."""
+    below = float(np.nanmin(values)) < limits[0]
+    above = float(np.nanmax(values)) > limits[1]
+    return {(True, True): "both", (True, False): "min", (False, True): "max"}.get(
+        (below, above), "neither")
 
 
 def _field_source(ds, var, time):
@@ -314,7 +356,7 @@ def sweep_summary(ds, var, x=None, ax=None):
         ax.set_xticks(abscissa, [f"{value:g}" for value in abscissa])
         ax.minorticks_off()
     ax.set_xlabel(_coordinate_label(ds, x) if x in ds.coords else x)
-    ax.set_ylabel(label(data, width=40))
+    ax.set_ylabel(label(data))
     if others:
         ax.legend(fontsize=8)
     return ax
@@ -379,10 +421,12 @@ def draw_spots(ax, centers, radius, removed=()):
 
 
 def clipped_limits(values, percentile=99.5):
-    """A symmetric colour range that the few largest values (at the spots) may
-    exceed."""
+    """A colour range that the few largest values (at the spots) may exceed:
+    from 0 for a one-signed field, else symmetric about 0 (as
+    :func:`colour_scale`)."""
     limit = float(np.nanpercentile(np.abs(values), percentile)) or 1.0
-    return -limit, limit
+    low, high = colour_scale(values)[0]
+    return (0.0, limit) if low == 0 else (-limit, 0.0) if high == 0 else (-limit, limit)
 
 
 def sweep_figure(ds):

@@ -110,8 +110,69 @@ def test_field_map_data_contours_and_colour_bar_units(results):
     assert "[nN/µm]" in mesh.colorbar.ax.get_ylabel()
     assert len(ax.collections) >= 3          # the map and the ρ = ½, ψ = ½ contours
     assert ax.get_xlabel() == "x [µm]" and ax.get_ylabel() == "y [µm]"
+    # tr Σ of the disk is one-signed (>= 0): a sequential map from 0 to its
+    # largest value, not a symmetric diverging one (issue 20, item 5)
     low, high = mesh.get_clim()
-    assert low == -high                     # white at 0
+    assert low == 0 and high == pytest.approx(float(ds.stress_trace.max()))
+    assert mesh.get_cmap().name == "YlOrRd"
+
+
+def test_two_signed_field_map_is_diverging_about_zero(results):
+    ds = results["adhered-disk"]
+    ax = plot.field_map(ds, "u_x")
+    mesh = ax.collections[0]
+    low, high = mesh.get_clim()
+    assert low == -high and high == pytest.approx(float(abs(ds.u_x).max()))   # white at 0
+    assert mesh.get_cmap().name == "RdBu_r"
+
+
+@pytest.mark.parametrize("values, limits, cmap", [
+    (np.array([0.0, 0.96, 1.95]), (0.0, 1.95), "YlOrRd"),
+    (np.array([-0.01, 0.96, 1.95]), (0.0, 1.95), "YlOrRd"),     # tails clipped
+    (np.array([-2.0, -0.5, 0.0]), (-2.0, 0.0), "YlGnBu_r"),
+    (np.array([-2.0, 0.5, 1.0]), (-2.0, 2.0), "RdBu_r"),
+])
+def test_colour_scale_sequential_for_one_signed_fields(values, limits, cmap):
+    got_limits, got_cmap, _ = plot.colour_scale(values)
+    assert got_limits == limits and got_cmap == cmap
+
+
+def test_labels_are_one_line_with_their_unit():
+    long = xr.DataArray([1.0], attrs={
+        "units": "µm", "long_name": "aspiration length L_p: height of the tip of the ρ = ½ "
+                                    "contour on the axis above the pipette's mouth z_m"})
+    assert plot.label(long) == "aspiration length L_p [µm]"
+    wrapped = plot.label(xr.DataArray([1.0], attrs={"units": "nN·s / µm³", "long_name": "x " * 30}),
+                         width=20)
+    assert "[nN·s\N{NO-BREAK SPACE}/\N{NO-BREAK SPACE}µm³]" in wrapped.splitlines()[-1]
+
+
+def test_disk_figure_draws_u_r_inside_the_cell_only(results):
+    ds = results["adhered-disk"]
+    fig = plot.figure(ds)
+    r_c = float(ds.equilibrium_cell_radius)
+    for line in fig.axes[0].lines:
+        x, y = np.asarray(line.get_xdata()), np.asarray(line.get_ydata())
+        assert np.all(np.isnan(y[x > 1.0])) and np.isfinite(y[x <= 1.0]).any()
+    assert fig.axes[0].get_xlabel() == "r / r_C"
+    assert np.allclose(fig.axes[0].lines[0].get_xdata(), ds.radius.values / r_c)
+
+
+def test_figures_have_one_line_axis_labels_and_no_overlaps(results):
+    for setup, ds in results.items():
+        fig = plot.figure(ds)
+        fig.canvas.draw()
+        renderer = fig.canvas.get_renderer()
+        boxes = []
+        for ax in fig.axes:
+            for text in (ax.xaxis.label, ax.yaxis.label):
+                assert "\n" not in text.get_text(), (setup, text.get_text())
+                if text.get_text():
+                    boxes.append((text.get_text(), text.get_window_extent(renderer)))
+        for legend in fig.legends + [ax.get_legend() for ax in fig.axes if ax.get_legend()]:
+            box = legend.get_window_extent(renderer)
+            for name, other in boxes:
+                assert not box.overlaps(other), (setup, name)
 
 
 def test_field_map_shows_the_nearest_snapshot(results):
@@ -431,9 +492,10 @@ def test_cli_plot_unreadable_or_missing_files(tmp_path, capsys):
 
 def test_cli_plot_to_a_folder_that_does_not_exist(files, tmp_path, capsys):
     assert cli.main(["plot", str(files["adhered-disk"]), "--out",
-                     str(tmp_path / "none" / "x.png")]) == 1
+                     str(tmp_path / "none" / "x.png")]) == 2   # checked first (issue 20, item 2)
     err = capsys.readouterr().err
-    assert "cannot write" in err and "Traceback" not in err
+    assert "does not exist" in err and "Traceback" not in err
+    assert not (tmp_path / "none").exists()
 
 
 def test_cli_plot_a_sweep(tmp_path, capsys):

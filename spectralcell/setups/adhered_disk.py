@@ -198,8 +198,10 @@ def _postprocess(run: Run, state, history, elapsed) -> xr.Dataset:
 
 def figure(dataset):
     """The standard figure of an adhered-disk result, three panels: u_r/r_C
-    against r/R_C (simulation and analytic), the phase-field profiles, and the
-    tr Σ/σ0 map with the ρ = ½ and ψ = ½ contours.
+    against r/r_C inside the cell (r <= r_C, simulation and analytic; r_C the
+    equilibrium radius, R_C the initial one), the phase-field profiles, and
+    the tr Σ/(σ0 d) map (sequential: tr Σ is one-signed) with the ρ = ½ and
+    ψ = ½ contours.
 
     Parameters
     ----------
@@ -215,29 +217,31 @@ def figure(dataset):
     plt = plot.pyplot()
     p = plot.setup_parameters(dataset)["setup"]
     r_c = float(dataset["equilibrium_cell_radius"])
-    radius_ratio = dataset["radius"].values / p["cell_radius"]
-    fig, axes = plt.subplots(1, 3, figsize=(15, 4.3), constrained_layout=True)
+    radius = dataset["radius"].values
+    inside = np.where(radius <= r_c, 1.0, np.nan)   # u_r is the cell's: drawn for r <= r_C
+    fig, axes = plt.subplots(1, 3, figsize=(13, 3.9), constrained_layout=True)
     ax = axes[0]
-    ax.plot(radius_ratio, dataset["u_r_profile"].values / r_c, label="simulation")
-    ax.plot(radius_ratio, dataset["u_r_analytic"].values / r_c, "k--", 
-            label="analytic (on r_C)")
-    ax.axvline(r_c / p["cell_radius"], color="0.6", lw=0.8)
-    ax.set_xlim(0, 1.2)
-    ax.set_xlabel("r / R_C")
+    ax.plot(radius / r_c, inside * dataset["u_r_profile"].values / r_c, label="simulation")
+    ax.plot(radius / r_c, inside * dataset["u_r_analytic"].values / r_c, "k--",
+            label="analytic disk of radius r_C")
+    ax.set_xlim(0, 1.0)
+    ax.set_xlabel("r / r_C")
     ax.set_ylabel("u_r / r_C")
     error = float(dataset["edge_displacement_error"])
-    ax.set_title(f"edge error {100 * error:+.2f} %")
-    ax.legend()
+    ax.set_title(f"u_r(r_C): error {100 * error:+.2f} % (r_C = {r_c:.3g} µm, "
+                 f"R_C = {p['cell_radius']:.3g} µm)", fontsize=9)
+    ax.legend(fontsize=8)
     ax = axes[1]
-    ax.plot(radius_ratio, dataset["rho_profile"].values, label="ρ")
-    ax.plot(radius_ratio, dataset["psi_profile"].values, label="ψ")
-    ax.set_xlim(0, 1.2)
-    ax.set_xlabel("r / R_C")
+    ax.plot(radius / r_c, dataset["rho_profile"].values, label="ρ")
+    ax.plot(radius / r_c, dataset["psi_profile"].values, label="ψ")
+    ax.axvline(1.0, color="0.6", lw=0.8)
+    ax.set_xlim(0, 1.5)
+    ax.set_xlabel("r / r_C")
     ax.set_ylabel("phase field")
-    ax.legend()
+    ax.legend(fontsize=8)
     sigma_d = plot.stress_scale(dataset)
     plot.field_map(dataset, "stress_trace", ax=axes[2], scale=sigma_d,
-                   scale_label="tr Σ / (σ0 d)" if sigma_d else None)
+                   scale_label="tr Σ / (σ0 d)" if sigma_d else "tr Σ [nN/µm]")
     plot.zoom(axes[2], 1.3 * p["cell_radius"])
     fig.suptitle(dataset.attrs.get("title", ""))
     return fig

@@ -237,8 +237,8 @@ def relaxation_curve(dataset, ax=None):
         if "fit_window" in dataset:
             ax.axvline(float(dataset["fit_window"]), color="0.6", lw=0.8, ls=":",
                        label="end of the fit window")
-    ax.set_xlabel(f"time since the removal of the spot (t = {removal:.3g} s) [s]")
-    ax.set_ylabel(plot.label(change, width=40))
+    ax.set_xlabel(f"time since the removal (t = {removal:.3g} s) [s]")
+    ax.set_ylabel(f"⟨|u|⟩ − ⟨|u|⟩ at the removal [{change.attrs.get('units', 'µm')}]")
     ax.legend(fontsize=8, loc="lower right")
     return ax
 

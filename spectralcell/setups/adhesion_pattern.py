@@ -180,7 +180,7 @@ def figure(dataset):
     ax.axhline(0.0, color="0.6", lw=0.6)
     ax.set_xlim(axes[0].get_xlim())
     ax.set_xlabel(plot.label(dataset["x"]))
-    ax.set_ylabel("tr Σ / (σ0 d) along y = 0" if scale else plot.label(centerline, width=40))
+    ax.set_ylabel("tr Σ / (σ0 d) along y = 0" if scale else plot.label(centerline))
     depths = {edge: float(dataset[f"invagination_depth_{edge}"])
               for edge in ("top", "bottom", "left", "right")
               if f"invagination_depth_{edge}" in dataset}

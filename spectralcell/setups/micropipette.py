@@ -421,7 +421,7 @@ def _stage_end_snapshots(dataset):
     return out
 
 
-def pipette_map(dataset, ax=None, colorbar=True):
+def pipette_map(dataset, ax=None, colorbar=True, legend=True):
     """ρ of a micropipette result on the physical half-plane r ≥ 0 at the
     end, the pipette's walls (grey), and the ρ = ½ contours at the end of
     each stage (before the suction, during it, at equilibrium); the ψ = ½
@@ -439,7 +439,7 @@ def pipette_map(dataset, ax=None, colorbar=True):
     mesh = ax.pcolormesh(r, z, dataset["rho"].values, shading="auto", cmap="Greys",
                          vmin=0, vmax=1, alpha=0.35)
     if colorbar:
-        ax.figure.colorbar(mesh, ax=ax, label=plot.label(dataset["rho"], width=40))
+        ax.figure.colorbar(mesh, ax=ax, label=plot.label(dataset["rho"]))
     radius, mouth = float(dataset["pipette_radius"]), float(dataset["mouth_height"])
     top = float(dataset["pipette_top_height"])
     ax.add_patch(Rectangle((radius, mouth), p.get("wall_thickness", 2.5), top - mouth,
@@ -458,6 +458,7 @@ def pipette_map(dataset, ax=None, colorbar=True):
     if "psi" in dataset and np.nanmax(dataset["psi"].values) > 0.5:
         ax.contour(r, z, dataset["psi"].values, levels=[0.5], colors="k", linewidths=0.8,
                    linestyles="--")
+        ax.plot([], [], "k--", lw=0.8, label="ψ = ½ at the end")
     cell = p.get("cell_radius", 15.0)
     center = float(dataset["cell_center"]) if "cell_center" in dataset else 0.0
     ax.set_xlim(0, 1.3 * cell)
@@ -468,15 +469,15 @@ def pipette_map(dataset, ax=None, colorbar=True):
     ax.set_aspect("equal")
     ax.set_xlabel(plot.label(dataset["r"]))
     ax.set_ylabel(plot.label(dataset["z"]))
-    ax.legend(fontsize=6, loc="upper center", bbox_to_anchor=(0.5, -0.1))
-    ax.set_title(f"R_p = {radius:.3g} µm, mouth at z_m = {mouth:.3g} µm; dashed: ψ = ½ at "
-                 "the end", fontsize=9)
+    if legend:
+        ax.legend(fontsize=7, loc="lower right")
+    ax.set_title(f"R_p = {radius:.3g} µm, mouth at z_m = {mouth:.3g} µm", fontsize=9)
     return ax
 
 
 def figure(dataset):
-    """The standard figure of a micropipette result: ρ on the physical
-    half-plane r ≥ 0 at the end, the pipette's walls (grey), the ρ = ½
+    """The standard figure of a micropipette result: ρ (light grey) on the
+    physical half-plane r ≥ 0 at the end, the pipette's walls (grey), the ρ = ½
     contours at the end of each stage (before the suction, during it, at
     equilibrium; :func:`pipette_map`), and the aspiration length L_p against
     time.
@@ -495,9 +496,14 @@ def figure(dataset):
 
     plt = plot.pyplot()
     p = plot.setup_parameters(dataset)["setup"]
-    fig, axes = plt.subplots(1, 2, figsize=(12, 5.2), constrained_layout=True)
-    pipette_map(dataset, ax=axes[0])
+    fig, axes = plt.subplots(1, 2, figsize=(9.5, 5.4), constrained_layout=True,
+                             width_ratios=(1, 2.0))
+    pipette_map(dataset, ax=axes[0], colorbar=False, legend=False)
     plot.time_series(dataset, "aspiration_length", ax=axes[1])
+    axes[1].set_ylabel("aspiration length L_p [µm]")
+    # the map's legend below both panels: inside the map it would hide the cell
+    fig.legend(*axes[0].get_legend_handles_labels(), loc="outside lower center", ncol=3,
+               fontsize=8, frameon=False)
     stage = dataset["stage"].values
     for index in range(1, int(np.nanmax(stage)) + 1 if stage.size else 0):
         starts = np.nonzero(stage == index)[0]
@@ -506,8 +512,9 @@ def figure(dataset):
     increase = float(dataset["aspiration_length_increase"])
     modulus = float(dataset["effective_modulus"])
     axes[1].set_title(f"ΔL_p = {increase:.4g} µm, Theret E_eff = {modulus:.4g} kPa (ζ = "
-                      f"{p.get('wall_factor', 2.1):g}); calibrated ζ = "
-                      f"{float(dataset['calibrated_wall_factor']):.4g}", fontsize=9)
+                      f"{p.get('wall_factor', 2.1):g}), calibrated ζ = "
+                      f"{float(dataset['calibrated_wall_factor']):.4g}\ndotted: the starts of "
+                      "the stages", fontsize=9)
     fig.suptitle(dataset.attrs.get("title", ""))
     return fig
 

@@ -457,8 +457,8 @@ def force_compression(dataset, ax=None):
         ax.axvline(fit_from, color="0.6", lw=0.8, ls=":", label="fit from")
     ax.set_xlim(left=0)
     ax.set_ylim(bottom=0)
-    ax.set_xlabel(plot.label(dataset["compression"], width=40))
-    ax.set_ylabel(plot.label(force, width=40))
+    ax.set_xlabel("compression δ/(2R_C), δ = H₀ − H")
+    ax.set_ylabel(plot.label(force))
     ax.legend(fontsize=8, loc="upper left")
     return ax
 
@@ -468,7 +468,8 @@ def plates_map(dataset, ax, p):
     (``p``: the set-up's parameters)."""
     from .. import plot
 
-    ax = plot.field_map(dataset, "stress_trace", ax=ax)
+    unit = dataset["stress_trace"].attrs.get("units", "")
+    ax = plot.field_map(dataset, "stress_trace", ax=ax, scale_label=f"tr Σ [{unit}]")
     if "plate_position" in dataset and dataset.sizes.get("time", 0):
         face = float(dataset["plate_position"].values[-1])
         for sign in (-1, 1):
@@ -479,8 +480,8 @@ def plates_map(dataset, ax, p):
     extent = min(half, float(dataset[dataset["stress_trace"].dims[0]].max()))
     ax.set_ylim(-extent, extent)
     if dataset.sizes.get("compression", 0):
-        ax.set_title(f"end of the run (δ/(2R_C) = {float(dataset['compression'][-1]):.3g} at "
-                     "the last compression step); grey: plate faces", fontsize=9)
+        ax.set_title(f"end of the run (δ/(2R_C) = {float(dataset['compression'][-1]):.3g}, "
+                     "the last step's); grey: plate faces", fontsize=9)
     elif "compression" in dataset.coords:
         ax.set_title(f"end of the run (δ/(2R_C) = {float(dataset['compression'][-1]):.3g}); "
                      "grey: plate faces", fontsize=9)
@@ -505,7 +506,7 @@ def figure(dataset):
 
     plt = plot.pyplot()
     p = plot.setup_parameters(dataset)["setup"]
-    fig, axes = plt.subplots(1, 2, figsize=(12, 4.8), constrained_layout=True)
+    fig, axes = plt.subplots(1, 2, figsize=(11, 4.4), constrained_layout=True)
     if "plate_force" in dataset:
         force_compression(dataset, ax=axes[0])
     else:

@@ -480,6 +480,13 @@ def figure(dataset):
     the quasi-static curve and the energies after the removal
     (:func:`energy_relaxation`).
 
+    The force curve at a plate velocity is drawn at every step, and its small
+    steps are the time stepping's: each comes at a step that the error
+    control rejected several times (dt cut ~10-fold), at no particular place
+    of the plates between grid lines (at grid = 64, the golden case, they
+    come every ~0.013 s, while a plate crosses a grid spacing every Δx/v =
+    0.15 s).
+
     Parameters
     ----------
     dataset : xarray.Dataset
@@ -497,7 +504,7 @@ def figure(dataset):
     if not p.get("plate_velocity") or dataset["compression"].dims != ("time",):
         return _plates.figure(dataset)
     plt = plot.pyplot()
-    fig, axes = plt.subplots(1, 2, figsize=(12, 4.8), constrained_layout=True)
+    fig, axes = plt.subplots(1, 2, figsize=(11, 4.4), constrained_layout=True)
     ax = axes[0]
     ax.plot(dataset["compression"].values, dataset["plate_force"].values,
             label=f"v = {p['plate_velocity']:g} µm/s")
@@ -506,8 +513,8 @@ def figure(dataset):
     ax.plot([float(dataset["compression_at_limit"])],
             [float(dataset["force_at_compression_limit"])], "o", color="k",
             label=f"last δ/(2R_C) ≤ {limit:g}")
-    ax.set_xlabel(plot.label(dataset["compression"]))
-    ax.set_ylabel(plot.label(dataset["plate_force"]))
+    ax.set_xlabel("compression δ/(2R_C), δ = H₀ − H")
+    ax.set_ylabel(f"plate force [{dataset['plate_force'].attrs.get('units', 'nN')}]")
     ax.legend()
     _plates.plates_map(dataset, axes[1], p)
     fig.suptitle(dataset.attrs.get("title", ""))
