@@ -496,14 +496,14 @@ def figure(dataset):
 
     plt = plot.pyplot()
     p = plot.setup_parameters(dataset)["setup"]
-    fig, axes = plt.subplots(1, 2, figsize=(9.5, 5.4), constrained_layout=True,
-                             width_ratios=(1, 2.0))
+    fig, axes = plt.subplots(1, 2, figsize=(11, 5.0), constrained_layout=True,
+                             width_ratios=(1, 1.6))
     pipette_map(dataset, ax=axes[0], colorbar=False, legend=False)
+    # the map's legend beside it (inside, it would hide the cell), in the room
+    # its equal aspect leaves
+    axes[0].legend(fontsize=7, loc="center left", bbox_to_anchor=(1.02, 0.5), frameon=False)
     plot.time_series(dataset, "aspiration_length", ax=axes[1])
     axes[1].set_ylabel("aspiration length L_p [µm]")
-    # the map's legend below both panels: inside the map it would hide the cell
-    fig.legend(*axes[0].get_legend_handles_labels(), loc="outside lower center", ncol=3,
-               fontsize=8, frameon=False)
     stage = dataset["stage"].values
     for index in range(1, int(np.nanmax(stage)) + 1 if stage.size else 0):
         starts = np.nonzero(stage == index)[0]
