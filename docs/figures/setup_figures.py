@@ -20,26 +20,27 @@ import spectralcell as sc  # noqa: E402
 from spectralcell import plot  # noqa: E402
 from spectralcell.results import open_result  # noqa: E402
 
-#: the golden case drawn for each set-up
+#: the golden case drawn for each set-up (and the relaxation mode of set-up 6)
 DRAWN = {"adhered-disk": "adhered-disk-pcg", "adhesion-pattern": "adhesion-pattern",
          "adhesion-failure": "adhesion-failure",
          "plate-compression": "plate-compression-axisymmetric",
          "viscoelastic-compression": "viscoelastic-compression",
+         "viscoelastic-relaxation": "viscoelastic-relaxation",
          "micropipette": "micropipette"}
 
 
 def main(cache=None):
     cache = Path(cache or tempfile.mkdtemp())
     cache.mkdir(parents=True, exist_ok=True)
-    for setup, case in DRAWN.items():
+    for name, case in DRAWN.items():
         path = cache / f"{case}.nc"
         if not path.exists():
-            _, parameters = CASES[case]
+            setup, parameters = CASES[case]
             sc.setups.get(setup)(**parameters, fft_backend=BACKEND).execute(
                 progress=False, out=path)
         with open_result(path) as ds:
-            plot.save_figure(ds, HERE / f"setup_{setup}.png")
-        print(HERE / f"setup_{setup}.png")
+            plot.save_figure(ds, HERE / f"setup_{name}.png")
+        print(HERE / f"setup_{name}.png")
 
 
 if __name__ == "__main__":
