@@ -120,6 +120,22 @@ def test_read_only_directory_is_refused(nothing_runs, capsys, ledger):
         locked.chmod(0o755)
 
 
+def test_read_only_file_system_is_refused(nothing_runs, capsys, ledger, monkeypatch):
+    """A read-only mount (EROFS), simulated where the probe file is made, so
+    that it is tried as root too."""
+    import errno
+
+    from spectralcell import paths
+
+    def read_only(*args, **kwargs):
+        raise OSError(errno.EROFS, os.strerror(errno.EROFS))
+
+    monkeypatch.setattr(paths.tempfile, "mkstemp", read_only)
+    line = _refused(["run", "adhered-disk", "--out", "x.nc"], "--out x.nc", capsys, ledger,
+                    nothing_runs)
+    assert "cannot create a file in . (Read-only file system)" in line
+
+
 def test_existing_result_is_still_refused_without_overwrite(nothing_runs, capsys, ledger):
     _refused(["run", "adhered-disk", "--out", "a.nc"], "a.nc exists; pass --overwrite",
              capsys, ledger, nothing_runs)
