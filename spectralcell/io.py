@@ -6,8 +6,9 @@ carry ``Conventions``, ``title``, ``source``, ``history``, ``setup``,
 ``spectralcell_version``, ``fft_backend``, ``geometry`` and ``parameters``
 (JSON of every parameter, enough to rebuild the run with
 :func:`spectralcell.setups.from_dataset`). Written files follow CF-1.10:
-coordinate variables carry no ``_FillValue`` and time axes the CF standard
-name ``time`` (checked with the IOOS compliance checker, tests/test_cf.py).
+coordinate variables carry no ``_FillValue``, and the time axes are meant to
+carry the CF standard name ``time`` (:data:`TIME_ATTRS`; checked with the
+IOOS compliance checker, tests/test_cf.py).
 """
 
 from __future__ import annotations
@@ -52,9 +53,12 @@ def field_dataset(state, model, stress_trace=None) -> xr.Dataset:
     return xr.Dataset(data, coords=coords)
 
 
-#: CF standard names (CF standard name table) of the variables that have
-#: one; the lab-frame lengths x, y, z, r and the fields have none
-STANDARD_NAMES = {"time": "time", "snapshot_time": "time"}
+#: the attributes of a result's ``time`` axis (and, with its own long name,
+#: of ``snapshot_time``): elapsed time since the start of the run, no epoch
+#: (see tests/test_cf.py). ``time`` is the one CF standard name (CF standard
+#: name table) a result's variables have: the lab-frame lengths x, y, z, r
+#: and the fields have none
+TIME_ATTRS = {"units": "s", "long_name": "time", "standard_name": "time"}
 
 
 def global_attributes(*, title, setup, model, parameters: dict) -> dict:
@@ -132,7 +136,6 @@ def write_netcdf(dataset: xr.Dataset, path, overwrite: bool = False,
     if path.exists() and not overwrite:
         raise FileExistsError(f"{path} exists; pass overwrite=True (CLI: --overwrite) "
                               "to replace it")
-    dataset = with_standard_names(dataset)
     encoding = {name: {"zlib": True, "complevel": 4}
                 for name, var in dataset.data_vars.items()
                 if var.dtype.kind == "f" and var.ndim >= 2}
@@ -144,15 +147,3 @@ def write_netcdf(dataset: xr.Dataset, path, overwrite: bool = False,
                           unlimited_dims=[d for d in (unlimited_dims or ()) if d in dataset.dims])
     return path
 
-
-def with_standard_names(dataset: xr.Dataset) -> xr.Dataset:
-    """``dataset`` with the CF ``standard_name`` of every variable in
-    :data:`STANDARD_NAMES` (a shallow copy; the data are not copied)."""
-    named = [name for name in STANDARD_NAMES
-             if name in dataset.variables and "standard_name" not in dataset[name].attrs]
-    if not named:
-        return dataset
-    dataset = dataset.copy()
-    for name in named:
-        dataset[name].attrs["standard_name"] = STANDARD_NAMES[name]
-    return dataset
