@@ -477,8 +477,10 @@ def add_scalars(ds, scalars: dict):
 
 def time_coordinate(ds, history):
     """``ds`` with the ``time`` coordinate of the History's records (s)."""
+    from .io import TIME_ATTRS
+
     return ds.assign_coords(time=("time", np.asarray(history.time, dtype=float),
-                                  {"units": "s", "long_name": "time"}))
+                                  dict(TIME_ATTRS)))
 
 
 __all__ = ["Run", "RunFailed", "run_stages", "open_output", "stream_template",

@@ -177,7 +177,7 @@ class ResultStream:
                     var[:] = values
                     var.setncatts(var_attrs)
                 var = nc.createVariable("time", "f8", ("time",))
-                var.setncatts({"units": "s", "long_name": "time"})
+                var.setncatts(io.TIME_ATTRS)
                 var = nc.createVariable("snapshot_time", "f8", ("snapshot",))
                 var.setncatts({"units": "s", "long_name": "time of the snapshot"})
                 for name, (unit, long_name) in series.items():

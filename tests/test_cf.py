@@ -30,11 +30,6 @@ for _name, (_setup, _) in CASES.items():
 ELAPSED_TIME = ("must be in a valid units format <unit> since <epoch>",
                 "does not have correct time units")
 
-#: allowed until the run's time axis is made with ``io.TIME_ATTRS``
-#: (``runner.time_coordinate`` and ``streaming.ResultStream.create``, owned
-#: elsewhere): then ``test_time_axis_has_its_standard_name`` passes and its
-#: xfail marker, and this entry, go
-PENDING = ("Coordinate variable 'time' should have standard_name='time'",)
 
 
 def cf_findings(path) -> tuple[list[str], list[str]]:
@@ -60,7 +55,7 @@ def test_result_file_is_cf_clean(setup, tmp_path):
     path = tmp_path / f"{setup}.nc"
     sc.setups.get(setup)(**parameters, fft_backend=BACKEND).execute(progress=False, out=path)
     errors, warnings = cf_findings(path)
-    errors = [e for e in errors if not any(allowed in e for allowed in ELAPSED_TIME + PENDING)]
+    errors = [e for e in errors if not any(allowed in e for allowed in ELAPSED_TIME)]
     assert errors == [], errors
     assert warnings == [], warnings
     with xr.open_dataset(path) as ds:
@@ -69,7 +64,6 @@ def test_result_file_is_cf_clean(setup, tmp_path):
         assert ds.attrs["history"] and ds.attrs["source"].startswith("spectralcell")
 
 
-@pytest.mark.xfail(strict=True, reason="runner.time_coordinate does not use io.TIME_ATTRS yet")
 def test_time_axis_has_its_standard_name(tmp_path):
     import spectralcell as sc
 
@@ -77,7 +71,7 @@ def test_time_axis_has_its_standard_name(tmp_path):
     path = tmp_path / "disk.nc"
     sc.setups.get(setup)(**parameters, fft_backend=BACKEND).execute(progress=False, out=path)
     errors, _ = cf_findings(path)
-    assert not [e for e in errors if any(p in e for p in PENDING)], errors
+    assert not [e for e in errors if "standard_name" in e], errors
 
 
 def test_time_attrs_are_cf():
