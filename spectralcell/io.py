@@ -108,8 +108,7 @@ def atomic_path(path):
     which replaces ``path`` (with the usual permissions, not mkstemp's
     0600) when the block succeeds and is removed when it fails, so a killed
     or failed write never leaves a half-written ``path``."""
-    path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
+    path = Path(path)  # its directory must exist: nothing is created but the file
     handle, temporary = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp",
                                          dir=path.parent)
     os.close(handle)

@@ -178,11 +178,13 @@ class Run:
             (default: every 60 s of wall time) and when to append buffered
             records (default: every 10 s of wall time).
         """
+        from .paths import check_output_file
         from .streaming import Schedule
 
         self.run_id = uuid.uuid4().hex
         if out is None:
             return run_stages(self, progress, None, None)
+        check_output_file(out, "out =", overwrite)  # before the first step
         checkpoints = Schedule(wall=60.0) if checkpoints is None else checkpoints
         flush = Schedule(wall=10.0) if flush is None else flush
         settings = {"t_end": self.t_end, "until_equilibrium": self.until_equilibrium,

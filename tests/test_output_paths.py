@@ -192,3 +192,20 @@ def test_sweep_makes_its_directory_but_never_a_parent(tmp_path, ledger, monkeypa
                      out=tmp_path / "no" / "sweep", client="sequential")
     ledger.bad_input()
     assert not any(tmp_path.iterdir())
+
+
+def test_python_run_checks_its_out_before_the_first_step(tmp_path, ledger, monkeypatch):
+    """Run.execute(out=...) refuses a missing directory before any step
+    and creates nothing (the command line and the API share the check)."""
+    import spectralcell as sc
+    from spectralcell import integration, io
+
+    run = sc.setups.adhered_disk(grid=64)
+    monkeypatch.setattr(integration.Stepper, "step", _never)
+    with pytest.raises(OutputPathError, match="does not exist"):
+        run.execute(progress=False, out=tmp_path / "no" / "x.nc")
+    ledger.bad_input()
+    with pytest.raises(FileNotFoundError):  # io writes only into a directory that exists
+        with io.atomic_path(tmp_path / "no" / "y.nc"):
+            pass
+    assert not any(tmp_path.iterdir())
