@@ -128,6 +128,8 @@ def _command_run(args) -> int:
         raise UsageError(f"unknown set-up {args.setup!r}; valid: {', '.join(setups.names())}")
     values = _parse_settings(args.setup, args.set or [])
     _grid_option(args, values)
+    if args.quick:
+        values = setups.SPECS[args.setup].quick_parameters(values)
     out = Path(args.out or f"{args.setup}.nc")
     png = None if args.no_png else Path(args.png or out.with_suffix(".png"))
     _check_outputs(out, png, args.overwrite)
@@ -431,6 +433,10 @@ def _add_run_commands(commands):
                                           "(netCDF) and figure (PNG).")
     run.add_argument("setup", help=f"set-up name ({', '.join(setups.names())})")
     run.add_argument("--grid", type=int, help="grid points per side")
+    run.add_argument("--quick", action="store_true",
+                     help="a quick look: the smallest grid the set-up fits (unless --grid), "
+                          "the interface widened for it, and the set-up's quick settings "
+                          "(docs/quick-look.md)")
     run.add_argument("--set", action="append", metavar="NAME=VALUE",
                      help="set a parameter (repeatable); see `spectralcell list SETUP`")
     run.add_argument("--out", help="netCDF path (default: SETUP.nc)")

@@ -83,3 +83,25 @@ def test_quick_grid_is_the_smallest_that_lays_out():
                      "micropipette": 128}   # micropipette: its default grid is the smallest
     # given parameters are kept: a smaller cell fits a smaller grid
     assert setups.SPECS["adhesion-pattern"].quick_grid({"spot_radius": 0.5}) == 128
+
+
+def test_quick_parameters_keep_what_is_given():
+    """--quick: the set-up's quick settings and its quick grid, each
+    overridden by what the user gave."""
+    spec = setups.SPECS["micropipette"]
+    quick = spec.quick_parameters({})
+    assert quick["error_tolerance"] == 1e-3 and quick["equilibrium_tolerance"] == 3e-3
+    assert quick["grid"] == spec.quick_grid(quick)
+    given = spec.quick_parameters({"error_tolerance": 1e-4, "grid": 160})
+    assert given["error_tolerance"] == 1e-4 and given["grid"] == 160
+    assert setups.SPECS["adhered-disk"].quick_parameters({}) == {"grid": 64}
+
+
+def test_the_quick_option_runs_at_the_quick_grid(tmp_path, capsys):
+    out = tmp_path / "q.nc"
+    assert cli.main(["run", "adhesion-pattern", "--quick", "--no-png", "--no-progress",
+                     "--out", str(out)]) == 0
+    with xr.open_dataset(out) as ds:
+        grid = setups.SPECS["adhesion-pattern"].quick_grid()
+        assert ds.sizes["x"] == grid and grid < setups.parameters("adhesion-pattern")["grid"].default
+        assert "widened" in ds.attrs["interface_width_note"]

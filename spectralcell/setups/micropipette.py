@@ -528,4 +528,8 @@ SPEC = SetupSpec(
     postprocess=postprocess, title=_title,
     stage_long_name="protocol stage: 0 relax, 1 aspirate (until the 'during' snapshot), 2 "
                     "aspirate to equilibrium (without the 'during' snapshot: 1 aspirate)",
-    figure=figure)
+    figure=figure,
+    # a quick look spends most of its time resolving the transient's time
+    # error: looser tolerances take 796 steps instead of 2688 at grid 128 and
+    # move the aspiration length by 0.3 % (docs/quick-look.md)
+    quick_settings={"error_tolerance": 1e-3, "equilibrium_tolerance": 3e-3})

@@ -339,6 +339,9 @@ class SetupSpec:
         The parameters the parts are built from (default: the set-up's own;
         a set-up that reuses another's hooks adds the values it fixes).
     figure : callable(dataset) -> matplotlib Figure, optional
+    quick_settings : dict
+        Parameters of a quick look besides its grid (``--quick``), e.g.
+        looser tolerances where the reference ones cost most of the time.
     """
 
     name: str
@@ -358,6 +361,17 @@ class SetupSpec:
     stage_long_name: str = STAGE_LONG_NAME
     part_parameters: Callable = dict
     figure: Callable | None = None
+    quick_settings: dict = field(default_factory=dict)
+
+    def quick_parameters(self, given: dict | None = None) -> dict:
+        """The parameters of a quick look (``spectralcell run SETUP
+        --quick``): ``given`` kept, :attr:`quick_settings` for what it does
+        not set, and :meth:`quick_grid` unless it sets the grid."""
+        given = dict(given or {})
+        quick = {**self.quick_settings, **given}
+        if "grid" not in given:
+            quick["grid"] = self.quick_grid(quick)
+        return quick
 
     def resolve(self, given: dict) -> dict:
         """Validated parameters: the defaults updated by ``given``. Without a
