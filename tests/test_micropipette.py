@@ -263,10 +263,10 @@ def test_stopped_and_resumed_run_equals_the_uninterrupted_run(base, tmp_path, mo
         np.testing.assert_array_equal(resumed[name].values, base[name].values)
     for name in ("aspiration_length_increase", "effective_modulus", "steps"):
         assert float(resumed[name]) == float(base[name])
-    # the stages' snapshots, plus the one of the state where the run stopped
-    times = list(resumed.snapshot_time.values)
-    assert len(times) == len(base.snapshot_time) + 1
-    assert all(t in times for t in base.snapshot_time.values)
+    # the stages' snapshots and nothing more: the state where the run
+    # stopped is no snapshot of the resumed run (docs/restart.md)
+    np.testing.assert_array_equal(resumed.snapshot_time.values, base.snapshot_time.values)
+    np.testing.assert_array_equal(resumed.rho_snapshot.values, base.rho_snapshot.values)
 
 
 @pytest.mark.parametrize("given,match", [
