@@ -520,6 +520,7 @@ def _records(path):
         return -1
 
 
+@pytest.mark.slow  # ~20-35 s: the default run stays under 10 minutes
 def test_repeated_kills_at_random_moments(ledger, tmp_path):
     """A run killed with SIGKILL three times at random moments (seeded),
     resumed each time, and once with its result file damaged as a kill in

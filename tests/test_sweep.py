@@ -312,6 +312,7 @@ def _wait(condition, timeout, what):
         time.sleep(0.05)
 
 
+@pytest.mark.slow  # ~20-35 s: the default run stays under 10 minutes
 def test_killed_workers_lose_no_other_point_and_a_rerun_completes_the_rest(tmp_path,
                                                                          dask_cluster):
     """Three points on three workers. The worker running point X is killed

@@ -200,6 +200,7 @@ def test_relaxation_compresses_as_plate_compression_does(relaxation):
     assert float(relaxation.force_at_compression_limit) == reference.plate_force.values[below]
 
 
+@pytest.mark.slow  # ~20-35 s: the default run stays under 10 minutes
 def test_relaxation_time_scales_with_the_friction(relaxation):
     """ξ ∂t u = ∇·σ + F: the relaxation time is ξ/E times a length squared,
     so doubling ξ doubles τ_R (up to the phase fields' own, ξ-independent,
@@ -236,6 +237,7 @@ def test_relaxation_figure_draws_the_energies_and_their_fits(relaxation):
     plot._pyplot().close(fig)
 
 
+@pytest.mark.slow  # ~20-35 s: the default run stays under 10 minutes
 def test_relaxation_stopped_after_the_removal_and_resumed_gives_the_same_energies(
         relaxation, tmp_path, monkeypatch):
     """The energies are functions of the recorded states only: a run stopped
