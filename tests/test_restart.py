@@ -165,8 +165,12 @@ def _stage_of(checkpoint):
         return -1
 
 
-@pytest.mark.parametrize("arguments,stage", [(RUN_ARGUMENTS, 0), (FAILURE_ARGUMENTS, 1)],
-                         ids=["adhered-disk", "adhesion-failure-after-removal"])
+@pytest.mark.parametrize("arguments,stage", [
+    pytest.param(RUN_ARGUMENTS, 0, id="adhered-disk"),
+    # ~19 s: with -m slow (the default run keeps set-up 6 resumed mid-motion
+    # in test_viscoelastic_compression and the goldens' resumed case)
+    pytest.param(FAILURE_ARGUMENTS, 1, id="adhesion-failure-after-removal",
+                 marks=pytest.mark.slow)])
 @pytest.mark.faults
 def test_killed_and_resumed_run_equals_uninterrupted_run(ledger, tmp_path, arguments, stage):
     """SIGKILL at a random moment (for the adhesion failure: after the spot
