@@ -121,7 +121,7 @@ class Run:
                                          f"all {rest} parameters at their defaults")
         return (f"Run({self.setup!r}: {self.model.geometry.name}, grid "
                 f"{self.model.grid.shape[0]}×{self.model.grid.shape[1]}, "
-                f"{self.stepper.scheme.name} dt ≤ {self.stepper.numerics.dt:g} s, "
+                f"{self.stepper.solver.name} dt ≤ {self.stepper.numerics.dt:g} s, "
                 f"t_end = {self.t_end:g} s; {settings})")
 
     def _declared(self) -> dict:
@@ -455,7 +455,7 @@ def complete_dataset(ds, run: Run, history, elapsed, scalars: dict, diagnostic_u
 
     common = {
         "steps": (history.steps, "1", "time steps taken"),
-        "fft_count": (history.ffts, "1", "FFTs performed (estimate from the step structure)"),
+        "fft_count": (history.ffts, "1", "FFTs performed (counted by the FFT engine)"),
         "wall_time": (elapsed, "s", "wall-clock time of the run (of all its parts, resumed)"),
         "converged": (int(history.converged), "1",
                       "1 if the (last) equilibrium test was met"),
