@@ -227,6 +227,8 @@ class Cell(_Parameters):
 
 
 SCHEMES = ("semi-implicit", "implicit-pcg")
+#: the mechanics discretisations (Numerics.discretisation)
+DISCRETISATIONS = ("fourier", "rotated")
 
 
 @dataclass(frozen=True)
@@ -263,6 +265,12 @@ class Numerics(_Parameters):
         Relative residual of the inner CG solve (``implicit-pcg``).
     cg_max_iterations : int
         Iteration cap of the inner solve.
+    discretisation : {"fourier", "rotated"}
+        The mechanics' derivatives: ``"fourier"``, spectral (the seed
+        formulation); ``"rotated"``, rotated staggered differences as Fourier
+        multipliers (Willot 2015), strain and moduli at the cell corners,
+        conditioned for soft and empty regions (docs/model.md, "The rotated
+        discretisation").
     fft_backend : {"auto", "pyfftw", "scipy"}
     fft_threads : int
     """
@@ -289,6 +297,9 @@ class Numerics(_Parameters):
                                      "fraction of its initial residual")
     cg_max_iterations: int = _param(1000, "1", 1, None, integer=True,
                                     doc="iteration cap of the inner solve")
+    discretisation: str = _choice("fourier", DISCRETISATIONS,
+                                  doc="mechanics derivatives: fourier (spectral) or rotated "
+                                      "(staggered differences, robust in soft regions)")
     fft_backend: str = _choice("auto", ("auto", "pyfftw", "scipy"), doc="FFT library")
     fft_threads: int = _param(1, "1", 1, 256, integer=True, doc="threads per FFT")
 

@@ -7,6 +7,7 @@ deliberate the case's tolerance says so (none so far). A failure names
 the case, the variable and the largest difference.
 """
 
+import json
 import sys
 from pathlib import Path
 
@@ -15,6 +16,7 @@ import pytest
 import xarray as xr
 
 sys.path.insert(0, str(Path(__file__).resolve().parent / "goldens"))
+import additions  # noqa: E402
 import cases  # noqa: E402
 
 #: relative tolerance per case (0: bit-identical)
@@ -45,8 +47,11 @@ def _compare(golden: xr.Dataset, now: xr.Dataset, tolerance: float, case: str):
         assert int(now[name]) == counts[case], f"{name}: {int(now[name])} against {counts[case]}"
     compared = [name for name in list(golden.data_vars) + list(golden.coords)
                 if name not in cases.UNCOMPARED and name not in MEASURED]
-    assert sorted(set(golden.variables) - set(cases.UNCOMPARED)) == \
-        sorted(set(now.variables) - set(cases.UNCOMPARED)), "the variables differ"
+    missing = set(golden.variables) - set(now.variables) - set(cases.UNCOMPARED)
+    assert not missing, f"variables the run no longer writes: {sorted(missing)}"
+    added = set(now.variables) - set(golden.variables) - set(cases.UNCOMPARED)
+    undeclared = added - set(additions.VARIABLES)
+    assert not undeclared, f"variables neither in the golden nor in additions.py: {sorted(undeclared)}"
     for name in compared:
         old, new = golden[name].values, now[name].values
         assert old.shape == new.shape, f"{name}: shape {new.shape} against {old.shape}"
@@ -62,8 +67,10 @@ def _compare(golden: xr.Dataset, now: xr.Dataset, tolerance: float, case: str):
             scale = np.nanmax(np.abs(old)) if old.size else 0.0
             worst = np.nanmax(np.abs(np.asarray(new, float) - np.asarray(old, float)))
             pytest.fail(f"{name}: differs by up to {worst:.3g} (largest |value| {scale:.3g})")
-    for key in ("setup", "geometry", "parameters"):
+    for key in ("setup", "geometry"):
         assert golden.attrs[key] == now.attrs[key], key
+    old, new = json.loads(golden.attrs["parameters"]), json.loads(now.attrs["parameters"])
+    assert old == additions.without_added_parameters(old, new), "parameters"
 
 
 @pytest.mark.parametrize("name", list(cases.CASES))

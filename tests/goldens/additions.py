@@ -1,0 +1,40 @@
+"""What a run writes that the goldens (recorded before) do not hold.
+
+A golden is the record of what a set-up computed; a later issue may add an
+output variable or a parameter without changing any number recorded. Each
+addition is declared here with the issue that made it, so that
+``tests/test_goldens.py`` still fails on any change not declared:
+
+- a variable of a run that its golden lacks must be in :data:`VARIABLES`;
+- a parameter the golden's ``parameters`` attribute lacks must be in
+  :data:`PARAMETERS` with its default, and the run must hold that default
+  (the golden's parameters equal the run's once the additions are removed).
+"""
+
+#: variable name → the issue that added it
+VARIABLES: dict[str, str] = {}
+
+#: parameter path in the ``parameters`` attribute (``"numerics.discretisation"``)
+#: → (its default value, the issue that added it)
+PARAMETERS: dict[str, tuple] = {
+    "numerics.discretisation": ("fourier", "issue 18"),
+}
+
+
+def without_added_parameters(golden: dict, now: dict) -> dict:
+    """``now`` (a parsed ``parameters`` attribute) without the declared
+    additions the golden lacks; raises AssertionError where an added
+    parameter does not hold its declared default."""
+    import copy
+
+    now = copy.deepcopy(now)
+    for path, (default, _issue) in PARAMETERS.items():
+        *parents, leaf = path.split(".")
+        old, new = golden, now
+        for key in parents:
+            old, new = old.get(key, {}), new.get(key, {})
+        if leaf in old or leaf not in new:
+            continue
+        assert new[leaf] == default, f"added parameter {path} = {new[leaf]!r}, not {default!r}"
+        del new[leaf]
+    return now
