@@ -167,6 +167,17 @@ class Material(_Parameters):
         return units.lame_coefficients(self.youngs_modulus, self.poisson_ratio, geometry, thickness)
 
 
+#: the interface models, name → what it is (``Cell.interface_model``; the
+#: definitions: docs/model.md, "The interface model"). The model reads the
+#: name (``cell.interface_model``) to choose its formulation; adding a model
+#: is one entry here and its implementation where the model dispatches on it.
+INTERFACE_MODELS = {
+    "seed": "the diffuse-interface formulation of docs/model.md (moduli, active stress, "
+            "springs and surface forces weighted by h(ρ) across the interface; first "
+            "order in the interface width w)",
+}
+
+
 @dataclass(frozen=True)
 class Cell(_Parameters):
     """Mechanical and phase-field parameters of a cell with a nucleus.
@@ -191,6 +202,10 @@ class Cell(_Parameters):
         w, µm, > 0: the flat profile is ½[1 + tanh(s/w)] and c = 2D/w².
     saturation : float
         ϵ in f(q) = sqrt(1 + ϵ|∇q|²), µm², >= 0.
+    interface_model : str
+        The formulation of the diffuse interface, one of
+        :data:`INTERFACE_MODELS`: ``"seed"`` (the default, and for now the
+        only one), the formulation of docs/model.md ("The interface model").
     """
 
     cytoplasm: Material = field(default_factory=Material, metadata={"dataclass": Material})
@@ -210,6 +225,9 @@ class Cell(_Parameters):
     interface_width: float = _param(0.5, units.LENGTH, 0.0, None, low_open=True,
                                     doc="interface width w")
     saturation: float = _param(0.0025, "µm²", 0.0, None, doc="saturation regulariser ϵ")
+    interface_model: str = _choice("seed", INTERFACE_MODELS,
+                                   doc="formulation of the diffuse interface (seed: the "
+                                       "first-order formulation of docs/model.md)")
 
     def _validate(self):
         for name in ("cytoplasm", "nucleus"):

@@ -150,6 +150,15 @@ def material_parameters(geometry: str = "plane-stress", **overrides) -> tuple:
     return tuple(dataclasses.replace(p, **overrides.get(p.name, {})) for p in declared)
 
 
+def common_parameters() -> tuple:
+    """The parameters every set-up accepts, whether its table declares them
+    or not (:class:`SetupSpec` adds those it lacks): ``interface_model``, the
+    formulation of the diffuse interface (:class:`~spectralcell.params.Cell`,
+    :data:`~spectralcell.params.INTERFACE_MODELS`; docs/model.md, "The
+    interface model"), which :func:`cell_from` passes to the Cell."""
+    return (field_parameter(Cell, "interface_model"),)
+
+
 def table(*parameters: Parameter) -> dict[str, Parameter]:
     """``{name: Parameter}`` of ``parameters`` (a set-up's ``PARAMETERS``)."""
     return {p.name: p for p in parameters}
@@ -342,6 +351,12 @@ class SetupSpec:
     quick_settings : dict
         Parameters of a quick look besides its grid (``--quick``), e.g.
         looser tolerances where the reference ones cost most of the time.
+
+    Notes
+    -----
+    The :func:`common_parameters` that ``parameters`` lacks are added to it
+    (the same dict: the set-up module's table then lists them too), so that
+    every set-up accepts them.
     """
 
     name: str
@@ -362,6 +377,10 @@ class SetupSpec:
     part_parameters: Callable = dict
     figure: Callable | None = None
     quick_settings: dict = field(default_factory=dict)
+
+    def __post_init__(self):
+        for parameter in common_parameters():
+            self.parameters.setdefault(parameter.name, parameter)
 
     def quick_parameters(self, given: dict | None = None) -> dict:
         """The parameters of a quick look (``spectralcell run SETUP

@@ -18,6 +18,9 @@ VARIABLES: dict[str, str] = {}
 #: → (its default value, the issue that added it)
 PARAMETERS: dict[str, tuple] = {
     "numerics.discretisation": ("fourier", "issue 18"),
+    # the interface model of every set-up and of its Cell (the seed formulation)
+    "setup.interface_model": ("seed", "issue 19"),
+    "cell.interface_model": ("seed", "issue 19"),
 }
 
 
