@@ -1,5 +1,6 @@
-"""Diagnostics of the model on a state: stress trace, strain energy and the
-power of the moving interfaces.
+"""Diagnostics of the model on a state: stress trace, stress divergence,
+strain energy, the outside springs' energy and the power of the moving
+interfaces.
 
 Pure functions of a :class:`~spectralcell.model.Model` (its moduli,
 geometry, grid and FFT engine) and the state's fields; none changes the
@@ -11,10 +12,12 @@ stress trace, and gives the volume element of the integrals.
 
 from __future__ import annotations
 
+import types
+
 import numpy as np
 
 from . import operators
-from .model import interpolation, interpolation_derivative
+from .model import Mechanics, interpolation, interpolation_derivative
 
 
 def moduli(model, rho, psi):
@@ -24,7 +27,7 @@ def moduli(model, rho, psi):
     return mu, lam, active
 
 
-def stress_trace(model, rho, psi, displacement):
+def stress_trace(model, rho, psi, displacement, active=True):
     """tr Σ (in-plane trace, incl. the active part), nN/µm in plane stress;
     in axial symmetry the full trace σ_rr + σ_zz + σ_θθ.
 
@@ -39,12 +42,81 @@ def stress_trace(model, rho, psi, displacement):
         Phase fields, ``(ny, nx)``.
     displacement : ndarray
         u, ``(2, ny, nx)``, µm.
+    active : bool
+        False: the trace of the elastic part σ = Σ − Σ_act alone (s = 0).
     """
+    mu, lam, stress, divergence = _trace_terms(model, rho, psi, displacement)
+    if not active:
+        stress = np.zeros_like(stress)
+    return model.geometry.stress_trace(divergence, displacement, mu, lam, stress, model.grid)
+
+
+def stress_traces(model, rho, psi, displacement):
+    """(tr Σ, tr σ): the trace of the full stress and of its elastic part
+    σ = Σ − Σ_act, from one ∇·u (three FFTs; see :func:`stress_trace`)."""
+    mu, lam, active, divergence = _trace_terms(model, rho, psi, displacement)
+    geometry, grid = model.geometry, model.grid
+    return (geometry.stress_trace(divergence, displacement, mu, lam, active, grid),
+            geometry.stress_trace(divergence, displacement, mu, lam, np.zeros_like(active),
+                                  grid))
+
+
+def _trace_terms(model, rho, psi, displacement):
+    """μ, λ, s and ∇·u of a state (three FFTs)."""
     mu, lam, active = moduli(model, rho, psi)
     u_hat = model.fft.forward(displacement)
     divergence = model.fft.inverse(operators.divergence(u_hat, model.grid),
                                    overwrite_input=True)
-    return model.geometry.stress_trace(divergence, displacement, mu, lam, active, model.grid)
+    return mu, lam, active, divergence
+
+
+def stress_divergence(model, rho, psi, displacement, displacement_hat=None):
+    """∇·Σ of the full stress Σ = C(ρ, ψ):ε(u) + Σ_act at a state, the
+    divergence the time step uses (:meth:`~spectralcell.model.Model.stress_divergence`,
+    the model's discretisation): nN/µm² in plane stress, nN/µm³ otherwise,
+    ``(2, ny, nx)``. 8 FFTs (10 without ``displacement_hat``, the rfft2 of u
+    a state may carry)."""
+    rho = np.ascontiguousarray(rho, dtype=float)
+    psi = np.ascontiguousarray(psi, dtype=float)
+    displacement = np.ascontiguousarray(displacement, dtype=float)
+    _, _, mu, lam, active, stiffness = model.coefficients(rho, psi)
+    mechanics = Mechanics(mu, lam, stiffness, active, None)
+    if getattr(model, "discretisation", "fourier") == "rotated":
+        mechanics.corner = model.corner_mechanics(types.SimpleNamespace(rho=rho, psi=psi))
+    if displacement_hat is None:
+        displacement_hat = model.fft.forward(displacement)
+    divergence, _ = model.stress_divergence(displacement_hat, mechanics,
+                                            displacement=displacement)
+    return divergence
+
+
+def seed_compression_force(model, rho, psi, displacement, displacement_hat=None) -> float:
+    """F_seed = ∫ |∇·Σ| ρ dV over the whole domain: the compression force
+    of the source's reading (docs/model.md, "Set-up readings"), nN in axial
+    symmetry, nN/µm (per length) in plane strain.
+
+    |∇·Σ| is the length of the vector ∇·Σ (:func:`stress_divergence`), the
+    integral over both plates' contacts together, with the geometry's
+    volume element. In mechanical equilibrium ∇·Σ = −F_tot, so F_seed =
+    ∫ ρ |F_tot| dV, the ρ-weighted magnitude of the forces that hold the
+    cell (the plates' excluded-volume force and the suppression springs).
+    """
+    divergence = stress_divergence(model, rho, psi, displacement, displacement_hat)
+    magnitude = np.sqrt(divergence[0] ** 2 + divergence[1] ** 2)
+    return model.geometry.integrate(magnitude * rho, model.grid)
+
+
+def suppression_energy(model, rho, displacement, volume_weight=None) -> float:
+    """E_γ = ½∫γ(1 − h(ρ))|u|² dV, the energy stored in the suppression
+    springs (docs/model.md, "Stress trace and energies"), in the unit of
+    :func:`strain_energy`; γ = ``model.cell.suppression``.
+    ``volume_weight``, the geometry's
+    (:meth:`~spectralcell.geometry.Geometry.volume_weight`), saves making it."""
+    weight = (model.geometry.volume_weight(model.grid) if volume_weight is None
+              else volume_weight)
+    u2 = displacement[0] ** 2 + displacement[1] ** 2
+    return 0.5 * model.cell.suppression * float(np.sum((1.0 - interpolation(rho)) * u2 *
+                                                       weight))
 
 
 def strain_energy_densities(model, displacement):

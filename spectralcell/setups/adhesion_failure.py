@@ -20,7 +20,7 @@ from __future__ import annotations
 import numpy as np
 import xarray as xr
 
-from .. import diagnostics, io, shapes
+from .. import diagnostics, energetics, io, shapes
 from ..fits import fit_kelvin_voigt
 from ..forces import ElasticFoundation
 from ..geometry import PlaneStress
@@ -120,15 +120,30 @@ def _stages(parts):
 
 
 def _diagnostics(parts) -> Diagnostics:
+    """⟨|u|⟩, the area, and the nucleus-averaged mean stress of the full
+    stress Σ and of its elastic part σ = Σ − Σ_act, every step."""
     model = parts.model
+    last = {}
+
+    def traces(s):
+        """(tr Σ, tr σ) of the state, computed once for both series."""
+        if last.get("state") is not s:
+            last.update(state=s, traces=energetics.stress_traces(model, s.rho, s.psi,
+                                                                 s.displacement))
+        return last["traces"]
 
     def nucleus_mean_stress(s):
-        trace = model.stress_trace(s.rho, s.psi, s.displacement)
-        return float(np.sum(s.psi * 0.5 * trace) / np.sum(s.psi))
+        return float(np.sum(s.psi * 0.5 * traces(s)[0]) / np.sum(s.psi))
+
+    def nucleus_elastic_mean_stress(s):
+        return float(np.sum(s.psi * 0.5 * traces(s)[1]) / np.sum(s.psi))
 
     table = add_cell_diagnostics(Diagnostics(), parts)
     table.add("nucleus_mean_stress", nucleus_mean_stress,
               "nN/µm", "nucleus-averaged mean stress ∫ψ ½tr Σ dΩ/∫ψ dΩ")
+    table.add("nucleus_elastic_mean_stress", nucleus_elastic_mean_stress,
+              "nN/µm", "nucleus-averaged mean stress of the elastic part σ = Σ − Σ_act, "
+                       "∫ψ ½tr σ dΩ/∫ψ dΩ")
     return table
 
 
@@ -156,6 +171,31 @@ def adhesion_failure(**parameters) -> Run:
     return SPEC(**parameters)
 
 
+def stress_drop(before: float, after: float) -> float:
+    """The relative drop (before − after)/|before| of a mean stress:
+    positive when it falls (less tension or more compression), dimensionless."""
+    return (before - after) / abs(before) if before != 0 else np.nan
+
+
+def _stress_drops(total_before, total_after, elastic_before, elastic_after) -> dict:
+    """The source's readings of set-up 3 (docs/model.md, "Set-up readings"):
+    the relative drops of the nucleus' mean stress from the contracted
+    equilibrium before the removal to the end of the relaxation, of the full
+    stress Σ and of its elastic part σ = Σ − Σ_act."""
+    when = ("from the contracted equilibrium before the removal of the spot to the end of "
+            "the relaxation (its equilibrium), (before − after)/|before|, positive when it "
+            "falls")
+    return {
+        "nucleus_stress_drop": (stress_drop(total_before, total_after), "1",
+                                f"relative drop of the nucleus' mean stress ⟨½tr Σ⟩_ψ (full "
+                                f"Σ, active part included) {when}"),
+        "nucleus_elastic_stress_drop": (stress_drop(elastic_before, elastic_after), "1",
+                                        f"relative drop of the nucleus' elastic mean stress "
+                                        f"⟨½tr σ⟩_ψ, σ = Σ − Σ_act (without the active part) "
+                                        f"{when}"),
+    }
+
+
 def _postprocess(run: Run, state, history, elapsed) -> xr.Dataset:
     model = run.model
     ds = io.field_dataset(state, model)
@@ -180,6 +220,10 @@ def _postprocess(run: Run, state, history, elapsed) -> xr.Dataset:
         scalars["nucleus_mean_stress_change"] = (
             stress[-1] - stress_at_removal, "nN/µm",
             "change of the nucleus-averaged mean stress from the removal to the end")
+        elastic = np.asarray(history.diagnostics.get("nucleus_elastic_mean_stress", []),
+                             dtype=float)
+        scalars.update(_stress_drops(stress_at_removal, stress[-1], elastic[stage == 0][-1],
+                                     elastic[-1]))
         # fit on a uniform time grid up to 99 % of the final change: the
         # records are dense where the steps are short (a fit on them would
         # weight the early relaxation more the more adaptive the stepping),

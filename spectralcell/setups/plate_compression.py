@@ -41,7 +41,7 @@ import math
 import numpy as np
 import xarray as xr
 
-from .. import diagnostics, io, shapes
+from .. import diagnostics, energetics, io, shapes
 from ..fits import fit_cylinder, fit_hertz
 from ..forces import CorticalTension, Plates
 from ..geometry import make_geometry
@@ -209,9 +209,13 @@ def stages(parts) -> tuple:
     return programme
 
 
+#: long name of the source's compression force (docs/model.md, "Set-up readings")
+SEED_FORCE = "the source's compression force F_seed = ∫|∇·Σ| ρ dV over the domain (both plates)"
+
+
 def diagnostics_of(parts) -> Diagnostics:
-    """Plate position, plate force (per length in plane strain), cell height,
-    ⟨|u|⟩ and volume, every step."""
+    """Plate position, plate force and the source's force F_seed (per length
+    in plane strain), cell height, ⟨|u|⟩ and volume, every step."""
     grid, geometry, model = parts.grid, parts.geometry, parts.model
     plates = parts.force(Plates)
     weight = geometry.volume_weight(grid)
@@ -221,15 +225,22 @@ def diagnostics_of(parts) -> Diagnostics:
         return plates.plate_force(model.interface_fields(
             s.rho, None if s.phase_hats is None else s.phase_hats[0]), weight)
 
+    def seed_force(s):
+        return energetics.seed_compression_force(model, s.rho, s.psi, s.displacement,
+                                                 s.displacement_hat)
+
     table = Diagnostics()
     table.add("plate_position", lambda s: plates.half_gap,
               "µm", "distance h of each plate's face (φ_o = ½) from the centre")
     if axisymmetric:
         table.add("upper_plate_force", plate_force,
                   "nN", "force of the cell on the upper plate, every step")
+        table.add("seed_force", seed_force, "nN", f"{SEED_FORCE}, every step")
     else:
         table.add("upper_plate_force_per_length", plate_force,
                   "nN/µm", "force of the cell on the upper plate per length, every step")
+        table.add("seed_force_per_length", seed_force, "nN/µm",
+                  f"{SEED_FORCE}, per length, every step")
     table.add("cell_height", lambda s: diagnostics.cell_height(s.rho, grid),
               "µm", "height H of the cell: its ρ = ½ extent between the plates through the "
                     "centre")
@@ -282,6 +293,32 @@ def _plate_forces(ds, run, history):
     return force, per_length
 
 
+def _seed_forces(ds, run, history):
+    """(F_seed, F_seed per length or None) of every record, nN (and nN/µm);
+    in plane strain ``seed_force`` = (F_seed/L)·L is added to ``ds``."""
+    records = history.diagnostics
+    if run.model.geometry.axisymmetric:
+        return np.asarray(records.get("seed_force", []), dtype=float), None
+    per_length = np.asarray(records.get("seed_force_per_length", []), dtype=float)
+    force = per_length * (4.0 / 3.0 * run.parameters["cell_radius"])
+    ds["seed_force"] = ("time", force, {
+        "units": "nN", "long_name": f"{SEED_FORCE}, (F/L)·L with L = 4/3 R_C, every step"})
+    return force, per_length
+
+
+def plate_travel(start_height, position):
+    """δ_travel = H₀ − 2h (µm): how far the two plates together have moved
+    since first contact, the moment their gap 2h equalled the cell's height
+    H₀ before the compression (negative before it)."""
+    return start_height - 2.0 * np.asarray(position, dtype=float)
+
+
+#: long name of ``plate_travel`` (docs/model.md, "Set-up readings")
+TRAVEL = ("the plates' travel from first contact δ = H₀ − 2h (both plates; first contact: "
+          "the gap 2h between the faces equal to the cell's height H₀ before the "
+          "compression; negative before it)")
+
+
 def _stage_ends(run, stage):
     """(record index, name) of the last record of each stage that recorded one."""
     ends, names = [], []
@@ -293,8 +330,22 @@ def _stage_ends(run, stage):
     return np.asarray(ends, dtype=int), names
 
 
-def _curve(ds, run, ends, names, compression, position, force, per_length):
-    """The force–compression curve (loading, and retraction) on its own dims."""
+def _readings(ds, label, dim, at, seed, seed_per_length, travel, axisymmetric):
+    """The source's readings at the records ``at`` on the dimension ``dim``:
+    F_seed (and per length) and the plates' travel."""
+    ds[f"{label}plate_force_seed"] = (dim, seed[at], {
+        "units": "nN", "long_name": f"{SEED_FORCE} at equilibrium"
+                                    + ("" if axisymmetric else ", (F/L)·L")})
+    if seed_per_length is not None:
+        ds[f"{label}plate_force_seed_per_length"] = (dim, seed_per_length[at], {
+            "units": "nN/µm", "long_name": f"{SEED_FORCE} per length at equilibrium"})
+    ds[f"{label}plate_travel"] = (dim, travel[at], {"units": "µm", "long_name": TRAVEL})
+
+
+def _curve(ds, run, ends, names, compression, position, force, per_length, seed):
+    """The force–compression curve (loading, and retraction) on its own dims,
+    with the source's readings (``seed``: F_seed, F_seed per length or None,
+    the plates' travel, every record)."""
     tension = run.parameters["surface_tension"] > 0
     axisymmetric = run.model.geometry.axisymmetric
     converged = list(getattr(run, "stage_converged", []))
@@ -322,6 +373,7 @@ def _curve(ds, run, ends, names, compression, position, force, per_length):
                 "units": "nN/µm", "long_name": "plate force per length at equilibrium"})
         ds[f"{label}step_converged"] = (dim, ok[mask], {
             "units": "1", "long_name": "1 if the step ended at equilibrium"})
+        _readings(ds, label, dim, ends[mask], *seed, axisymmetric)
     return ds, loading
 
 
@@ -371,6 +423,7 @@ def postprocess(run: Run, state, history, elapsed, curve: bool = True) -> xr.Dat
     position = np.asarray(history.diagnostics.get("plate_position", []), dtype=float)
     height = np.asarray(history.diagnostics.get("cell_height", []), dtype=float)
     force, per_length = _plate_forces(ds, run, history)
+    seed, seed_per_length = _seed_forces(ds, run, history)
     ends, names = _stage_ends(run, stage)
     relaxed = [i for i, name in enumerate(names) if name == "relax"]
     # H₀: the initial height, or with cortical tension the height relaxed under it
@@ -386,7 +439,8 @@ def postprocess(run: Run, state, history, elapsed, curve: bool = True) -> xr.Dat
     if curve and ends.size:
         # δ/(2R_C), δ = H₀ − H (with tension δ/(2r_C), 2r_C = H₀ the relaxed diameter)
         compression = (start_height - height[ends]) / diameter
-        ds, loading = _curve(ds, run, ends, names, compression, position, force, per_length)
+        ds, loading = _curve(ds, run, ends, names, compression, position, force, per_length,
+                             (seed, seed_per_length, plate_travel(start_height, position)))
         _contact_fit(ds, run, diameter * compression[loading], force[ends][loading],
                      None if per_length is None else per_length[ends][loading],
                      compression[loading] >= p["fit_from"], contact_radius, scalars)

@@ -72,9 +72,9 @@ import dataclasses
 
 import numpy as np
 
+from .. import energetics
 from ..fits import fit_exponential_decay, fit_kelvin_voigt
 from ..forces import Plates
-from ..model import interpolation
 from ..protocols import PlateVelocity, RemovePlates, Stage
 from ..runner import Run, add_scalars
 from ..series import Diagnostics
@@ -197,7 +197,7 @@ def _energy_diagnostics(parts) -> Diagnostics:
     removal), and the outside springs' energy, every step."""
     model, geometry = parts.model, parts.geometry
     weight = geometry.volume_weight(parts.grid)
-    friction, suppression = parts.cell.friction, parts.cell.suppression
+    friction = parts.cell.friction
     plates = parts.force(Plates)
     last = {}
 
@@ -226,8 +226,7 @@ def _energy_diagnostics(parts) -> Diagnostics:
                                      densities(s)) * s.previous_dt
 
     def suppression_energy(s):
-        u2 = s.displacement[0] ** 2 + s.displacement[1] ** 2
-        return 0.5 * suppression * float(np.sum((1.0 - interpolation(s.rho)) * u2 * weight))
+        return energetics.suppression_energy(model, s.rho, s.displacement, weight)
 
     energy = "nN·µm" if geometry.axisymmetric else "nN·µm/µm"
     table = Diagnostics()
@@ -299,8 +298,21 @@ def _postprocess(run: Run, state, history, elapsed):
             "units": "nN", "long_name": "plate force while the plates move"
                                         + ("" if run.model.geometry.axisymmetric
                                            else ", (F/L)·L")})
+        _moving_readings(ds, run, start)
         time_of = "the last time"
     return _force_at_limit(ds, compression, force, limit, time_of)
+
+
+def _moving_readings(ds, run, start_height):
+    """The source's readings while the plates move (v > 0), every step:
+    ``plate_force_seed`` F_seed = ∫|∇·Σ| ρ dV ((F/L)·L in plane strain) and
+    ``plate_travel`` δ = H₀ − 2h, on the time axis beside ``compression``."""
+    axisymmetric = run.model.geometry.axisymmetric
+    ds["plate_force_seed"] = ("time", ds.seed_force.values, {
+        "units": "nN", "long_name": f"{_plates.SEED_FORCE} while the plates move (no "
+                                    "equilibrium)" + ("" if axisymmetric else ", (F/L)·L")})
+    ds["plate_travel"] = ("time", _plates.plate_travel(start_height, ds.plate_position.values),
+                          {"units": "µm", "long_name": _plates.TRAVEL})
 
 
 def _force_at_limit(ds, compression, force, limit, time_of):
@@ -330,6 +342,7 @@ def _energy_balances(ds, released, start, after):
     springs = ds.suppression_energy.values[released]
     stored = strain + springs
     identity = (stored + dissipated[released] - work[released]) / stored[0] - 1.0
+    elastic = (stored + dissipated[released]) / stored[0] - 1.0
     literal = (strain + dissipated[released]) / strain[0] - 1.0
     scalars = {
         "release_start": (float(time[start]), "s", "time at which the plates were removed"),
@@ -344,6 +357,13 @@ def _energy_balances(ds, released, start, after):
         "strain_dissipation_balance_error": (float(np.max(np.abs(literal))), "1",
                                              "max over the relaxation of |E_ε + D − "
                                              "E_0|/E_0 (without E_γ and W)"),
+        "initial_elastic_energy": (float(stored[0]), energy_unit,
+                                   "E_0 of the energy identity: the elastic energy E_ε + "
+                                   "E_γ at the removal (the outside springs' included)"),
+        "elastic_energy_balance_error": (float(np.max(np.abs(elastic))), "1",
+                                         "max over the relaxation of |E_ε + E_γ + D − "
+                                         "E_0|/E_0, E_0 = (E_ε + E_γ)(0): the identity "
+                                         "without the interfaces' work W"),
     }
     return dissipated, work, scalars
 

@@ -12,7 +12,20 @@ addition is declared here with the issue that made it, so that
 """
 
 #: variable name → the issue that added it
-VARIABLES: dict[str, str] = {}
+VARIABLES: dict[str, str] = {
+    # the source's readings (docs/model.md, "Set-up readings"): plates (set-ups 4, 6)
+    **{name: "issue 19" for name in (
+        "seed_force", "seed_force_per_length", "plate_force_seed",
+        "plate_force_seed_per_length", "plate_travel", "retraction_plate_force_seed",
+        "retraction_plate_force_seed_per_length", "retraction_plate_travel")},
+    # set-up 3: the nucleus' mean stress with and without the active part
+    "nucleus_elastic_mean_stress": "issue 19",
+    "nucleus_stress_drop": "issue 19",
+    "nucleus_elastic_stress_drop": "issue 19",
+    # set-up 6's relaxation: the energy identity E_ε + E_γ + D = E_0
+    "initial_elastic_energy": "issue 19",
+    "elastic_energy_balance_error": "issue 19",
+}
 
 #: parameter path in the ``parameters`` attribute (``"numerics.discretisation"``)
 #: → (its default value, the issue that added it)
