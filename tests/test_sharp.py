@@ -149,10 +149,11 @@ def test_plate_readings_are_mesh_converged(geometry):
 
 def test_pipette_balance_and_mesh_convergence():
     """The suction |ΔP|πR_p² is taken by the mouth face and the bead
-    exactly; ΔL_p at |ΔP|/E_C = 0.5 converges at first order in the rim's
-    element size (the wall's corner) and is within 0.1 % of its
-    extrapolated value at the default mesh (measured 2.9210 µm at
-    R_C/400, 2.9192 µm at R_C/800)."""
+    exactly; ΔL_p at |ΔP|/E_C = 0.5 converges at about first order in the
+    rim's element size (the wall's corner; measured order 1.2) and at the
+    default mesh is within 0.1 % of the value extrapolated from these
+    three meshes (0.14 % of the one from R_C/200–R_C/800: 2.9210 µm at
+    R_C/400, 2.9192 µm at R_C/800, limit 2.917 µm)."""
     values = []
     for fine in (1 / 100, 1 / 200, 1 / 400):
         result = aspiration([0.5], mesh=PipetteMesh(fine=fine))
