@@ -7,10 +7,12 @@ from __future__ import annotations
 import sys
 from array import array
 from dataclasses import dataclass, field
+from functools import partial
 
 import numpy as np
 
 from .series import STEP_SERIES, Diagnostics, Schema
+from .statics import static_step
 from .stepping import NonFiniteError, State, Stepper
 
 
@@ -145,7 +147,7 @@ class _Progress:
 
 def integrate(stepper: Stepper, state: State, t_end: float, *, until_equilibrium=False,
               diagnostics=None, every=1, progress=None, max_steps=None, callback=None,
-              output=None, history=None, label=None):
+              output=None, history=None, label=None, static=False):
     """Advance ``state`` to ``t_end`` (or to equilibrium).
 
     Parameters
@@ -177,6 +179,10 @@ def integrate(stepper: Stepper, state: State, t_end: float, *, until_equilibrium
         Counters to continue (a resumed run); a new History by default.
     label : str, optional
         The progress bar's label (the stage's name).
+    static : bool
+        With ``until_equilibrium``: reach the equilibrium by static steps
+        (:func:`spectralcell.statics.static_step`: static solves and the
+        phase fields' transport) instead of time steps.
 
     Returns
     -------
@@ -184,7 +190,7 @@ def integrate(stepper: Stepper, state: State, t_end: float, *, until_equilibrium
     """
     history = History() if history is None else history
     loop = _Loop(stepper, state, t_end, until_equilibrium, Schema(_registry(diagnostics)),
-                 every, callback, output, history)
+                 every, callback, output, history, static and until_equilibrium)
     if output is not None:
         output.start(state)
     bar = _Progress(_progress_enabled(progress), label, state, t_end, until_equilibrium,
@@ -212,13 +218,15 @@ class _Loop:
     """One :func:`integrate` call: the step, the equilibrium test and the records."""
 
     def __init__(self, stepper, state, t_end, until_equilibrium, schema, every, callback,
-                 output, history):
+                 output, history, static=False):
         #: the current state: the last one accepted (what an interrupt saves)
         self.state = state
         self.stepper, self.t_end, self.until_equilibrium = stepper, t_end, until_equilibrium
         self.schema, self.every, self.callback = schema, every, callback
         self.output, self.history = output, history
         self.tolerance = stepper.numerics.equilibrium_tolerance
+        #: the step: a time step, or a static step (static solve and transport)
+        self.step = partial(static_step, stepper) if static else stepper.step
 
     def record(self, recorded, info):
         """One row of the schema, kept by the History and streamed by the output."""
@@ -232,7 +240,7 @@ class _Loop:
         reached equilibrium (at the start of the step, or after its mechanics)."""
         history, output, state = self.history, self.output, self.state
         try:
-            new_state, info = self.stepper.step(state, dt_limit=self.t_end - state.time)
+            new_state, info = self.step(state, dt_limit=self.t_end - state.time)
         except NonFiniteError as error:
             error.state, error.history = state, history
             if output is not None:  # the last good state: snapshot and checkpoint

@@ -37,7 +37,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from . import kernels
+from . import kernels, staggered
 from .forces import ForceTerm, Suppression
 from .geometry import Geometry, normal_curvature
 from .grid import Grid
@@ -129,7 +129,10 @@ class Mechanics:
 
     ``shear_modulus`` μ(x) and ``lame_lambda`` λ(x) in nN/µm (plane stress),
     ``stiffness`` K(x) in nN/µm³, ``active_stress`` s(x) = [h(ρ) − f h(ψ)] σ0 d
-    in nN/µm, ``explicit_force`` the u-independent force density or None.
+    in nN/µm, ``explicit_force`` the u-independent force density or None;
+    ``corner`` the moduli and active stress at the cell corners
+    (:class:`~spectralcell.staggered.CornerMechanics`) with the rotated
+    discretisation, else None.
     """
 
     shear_modulus: np.ndarray
@@ -137,6 +140,7 @@ class Mechanics:
     stiffness: np.ndarray
     active_stress: np.ndarray
     explicit_force: np.ndarray | None
+    corner: staggered.CornerMechanics | None = None
 
 
 class Model:
@@ -152,7 +156,9 @@ class Model:
         The terms of F; a :class:`~spectralcell.forces.Suppression` with
         ``cell.suppression`` is added unless one is given.
     numerics : Numerics
-        Used for the FFT engine choice.
+        Used for the FFT engine choice and the mechanics' discretisation
+        (``Numerics.discretisation``: spectral derivatives, or the rotated
+        staggered differences of :mod:`spectralcell.staggered`).
     """
 
     def __init__(self, grid: Grid, cell: Cell, geometry: Geometry, forces=(),
@@ -166,6 +172,10 @@ class Model:
         if not any(isinstance(term, Suppression) for term in self.forces):
             self.forces.append(Suppression(cell.suppression))
         self.fft = grid.fft_engine(numerics.fft_backend, numerics.fft_threads)
+        self.discretisation = numerics.discretisation
+        if self.discretisation == "rotated" and geometry.axisymmetric:
+            raise ValueError("discretisation = 'rotated' is not available in the axisymmetric "
+                             "geometry yet; use discretisation = 'fourier'")
         self.lame_cytoplasm = geometry.lame(cell.cytoplasm, cell.thickness)
         self.lame_nucleus = geometry.lame(cell.nucleus, cell.thickness)
         self.active_stress_scale = cell.active_stress * geometry.stress_thickness(cell.thickness)
@@ -264,7 +274,18 @@ class Model:
             f = term.force(fields)
             if f is not None:
                 explicit = f if explicit is None else explicit + f
-        return Mechanics(mu, lam, stiffness, active, explicit)
+        corner = self.corner_mechanics(fields) if self.discretisation == "rotated" else None
+        return Mechanics(mu, lam, stiffness, active, explicit, corner)
+
+    def corner_mechanics(self, fields: Fields) -> staggered.CornerMechanics:
+        """μ, λ and s at the cell corners: the coefficients of ρ and ψ
+        averaged over each corner's four grid points (the rotated
+        discretisation; the moduli stay as positive as h(ρ) and h(ψ))."""
+        rho_c, psi_c = np.empty(self.grid.shape), np.empty(self.grid.shape)
+        staggered.corner_average(np.ascontiguousarray(fields.rho), rho_c)
+        staggered.corner_average(np.ascontiguousarray(fields.psi), psi_c)
+        _, _, mu, lam, active, _ = self.coefficients(rho_c, psi_c)
+        return staggered.CornerMechanics(mu, lam, active)
 
     def stress(self, strain, mechanics: Mechanics, active=True):
         """Σ components ``(xx, yy, xy)`` from real strain components.
@@ -281,19 +302,36 @@ class Model:
 
     def stress_divergence(self, displacement_hat, mechanics: Mechanics, active=True,
                           displacement=None):
-        """∇·Σ(u) in real space from û (8 FFTs) and the real strain used.
+        """∇·Σ(u) in real space from û (8 FFTs) and the real strain used
+        (with the rotated discretisation: its corner stencil, no FFT when the
+        real u is given, and no strain returned).
 
         The geometry forms both (:meth:`Geometry.strain`,
         :meth:`Geometry.stress_divergence`); in axial symmetry it needs the
         real u (``displacement``) too, for ε_θθ = u_r/r, and transforms û
         back when it is not given."""
         geometry, grid = self.geometry, self.grid
+        if mechanics.corner is not None:
+            return self._corner_divergence(displacement_hat, mechanics, active, displacement)
         strain = geometry.strain(self.fft, grid, displacement_hat)
         active_stress = mechanics.active_stress if active else self._zeros
         divergence = geometry.stress_divergence(
             self.fft, grid, strain, mechanics.shear_modulus, mechanics.lame_lambda,
             active_stress, displacement_hat, displacement)
         return divergence, strain
+
+    def _corner_divergence(self, displacement_hat, mechanics, active, displacement):
+        """∇·Σ of the rotated discretisation (no FFT when the real u is
+        given), and None for the strain (it lives at the corners:
+        :func:`spectralcell.staggered.corner_strain`)."""
+        if displacement is None:
+            displacement = self.fft.inverse(displacement_hat)
+        displacement = np.ascontiguousarray(displacement)
+        corner, grid = mechanics.corner, self.grid
+        divergence = self.fft.empty_real((2,))
+        staggered.stress_divergence(displacement, corner.shear_modulus, corner.lame_lambda,
+                                    corner.active_stress, active, grid.dx, grid.dy, divergence)
+        return divergence, None
 
     def force_residual(self, displacement, displacement_hat, fields: Fields,
                        mechanics: Mechanics):

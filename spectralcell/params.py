@@ -247,6 +247,8 @@ class Cell(_Parameters):
 SCHEMES = ("semi-implicit", "implicit-pcg")
 #: the mechanics discretisations (Numerics.discretisation)
 DISCRETISATIONS = ("fourier", "rotated")
+#: how quasi-static stages reach equilibrium (Numerics.equilibrium_method)
+EQUILIBRIUM_METHODS = ("march", "static")
 
 
 @dataclass(frozen=True)
@@ -289,6 +291,13 @@ class Numerics(_Parameters):
         multipliers (Willot 2015), strain and moduli at the cell corners,
         conditioned for soft and empty regions (docs/model.md, "The rotated
         discretisation").
+    equilibrium_method : {"march", "static"}
+        How a quasi-static stage (one that asks only for its equilibrium)
+        reaches it: ``"march"``, time steps until the residual is below
+        ``equilibrium_tolerance``; ``"static"``, static solves of the
+        mechanics for the frozen phase fields, each followed by the phase
+        fields' transport with the displacement increment
+        (:mod:`spectralcell.statics`; an inner-solve scheme only).
     fft_backend : {"auto", "pyfftw", "scipy"}
     fft_threads : int
     """
@@ -318,6 +327,9 @@ class Numerics(_Parameters):
     discretisation: str = _choice("fourier", DISCRETISATIONS,
                                   doc="mechanics derivatives: fourier (spectral) or rotated "
                                       "(staggered differences, robust in soft regions)")
+    equilibrium_method: str = _choice("march", EQUILIBRIUM_METHODS,
+                                      doc="quasi-static stages: march (time steps) or static "
+                                          "(static solves and transport)")
     fft_backend: str = _choice("auto", ("auto", "pyfftw", "scipy"), doc="FFT library")
     fft_threads: int = _param(1, "1", 1, 256, integer=True, doc="threads per FFT")
 

@@ -138,12 +138,18 @@ class Stage:
         :class:`~spectralcell.params.Numerics`).
     changes : tuple of ModelChange
         Made when the stage begins.
+    quasi_static : bool
+        With ``until_equilibrium``: the stage asks only for its equilibrium
+        (not for the path to it), so ``Numerics.equilibrium_method =
+        "static"`` may reach it by static solves; False for a relaxation
+        whose course is the result.
     """
 
     name: str
     duration: float
     until_equilibrium: bool = True
     changes: tuple = ()
+    quasi_static: bool = True
 
     def __post_init__(self):
         check_number(f"duration of stage {self.name!r}", self.duration, "s", 0.0, None,

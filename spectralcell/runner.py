@@ -377,10 +377,12 @@ def _integrate_stages(run: Run, progress, output, history, first: int):
         if index == len(stages) - 1 and (not run.stages or run.extension is not None):
             end = run.t_end
             until = until and (run.extension is None or run.extension["equilibrium"])
+        static = (until and current.quasi_static
+                  and run.stepper.numerics.equilibrium_method == "static")
         state, history = integrate(run.stepper, state, end, until_equilibrium=until,
                                    diagnostics=diagnostics, progress=progress,
                                    output=output, history=history,
-                                   label=stage_label(run, index))
+                                   label=stage_label(run, index), static=static)
         # an extended stage replaces its entry
         run.stage_converged[index:] = [bool(history.converged)]
         if output is not None:

@@ -18,6 +18,9 @@ new solver is one class decorated with :func:`add_solver`.
     (m + A'_ref)⁻¹ plus the inverse diagonal: conjugate gradients where
     the geometry's operator is symmetric (``Geometry.symmetric_operator``),
     BiCGSTAB otherwise (docs/model.md, "Axial symmetry: the mirrored grid").
+    With the rotated discretisation (``Numerics.discretisation``) the
+    operator is the corner stencil of :mod:`spectralcell.staggered` and the
+    preconditioner Green–Jacobi (:class:`GreenJacobiSystem`).
 """
 
 from __future__ import annotations
@@ -29,7 +32,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from . import kernels
+from . import kernels, staggered
 
 logger = logging.getLogger(__name__)
 
@@ -227,6 +230,80 @@ class _SymmetricSystem:
         return self.ap
 
 
+class GreenJacobiSystem:
+    """Operator and Green–Jacobi preconditioner of the rotated discretisation.
+
+    The operator A = m + K + Dᴴ C D is the corner stencil
+    (:func:`spectralcell.staggered.stress_divergence`), applied in real
+    space. The preconditioner (Ladecký, Leute, Falsafi, Pultarová,
+    Pastewka, Junge & Zeman 2025, "Green–Jacobi preconditioning of FFT-based
+    solvers", arXiv 2508.02613) is P⁻¹ = 𝔇^{-1/2} G 𝔇^{-1/2}: 𝔇 the exact
+    diagonal of A (:func:`spectralcell.staggered.diagonal`), G the inverse
+    of the same stencil for a homogeneous medium of the stiffest
+    material's ratio λ/μ, scaled to a unit diagonal and shifted by
+    :attr:`shift` (:func:`spectralcell.staggered.unit_green_operator`). The
+    diagonal scaling makes the preconditioner see the local stiffness, so
+    the soft tails and the outside of the cell, where the moduli fall like
+    h(ρ), are as well preconditioned as the cell (the constant-reference
+    Fourier preconditioner hardly reaches them). 4 FFTs per iteration.
+    """
+
+    #: σ of the unit Green operator (corrects the k = 0 and checkerboard
+    #: modes, which the stencil leaves to the springs and the mass)
+    shift = 0.05
+
+    def __init__(self, model, mechanics, mass):
+        grid, fft = model.grid, model.fft
+        self.model, self.fft, self.mechanics, self.mass = model, fft, mechanics, mass
+        corner = mechanics.corner
+        diagonal = fft.empty_real((2,))
+        staggered.diagonal(corner.shear_modulus, corner.lame_lambda, mechanics.stiffness,
+                           mass, grid.dx, grid.dy, diagonal)
+        self.scale = 1.0 / np.sqrt(diagonal)
+        #: the same with the inverse transform's 1/N folded in
+        self.scale_out = self.scale * fft.inverse_scale
+        self.green = _unit_green(model)
+        self.ap = fft.empty_real((2,))
+        self.scratch = fft.empty_real((2,))
+
+    def precondition(self, r):
+        """z = P⁻¹ r; returns (z, r·z)."""
+        fft = self.fft
+        np.multiply(self.scale, r, out=self.scratch)
+        z_hat = fft.forward(self.scratch)
+        staggered.apply_block_inverse(z_hat, *self.green)
+        z = fft.inverse(z_hat, overwrite_input=True, normalise=False)
+        z *= self.scale_out
+        return z, _dot(r, z)
+
+    def operator(self, p, out):
+        """out = A p; returns p·A p."""
+        corner = self.mechanics.corner
+        divergence = self.scratch
+        staggered.stress_divergence(p, corner.shear_modulus, corner.lame_lambda,
+                                    corner.active_stress, False, self.model.grid.dx,
+                                    self.model.grid.dy, divergence)
+        return kernels.operator_finish(p, divergence, self.mechanics.stiffness, self.mass, out)
+
+    def apply(self, x):
+        """A x into the operator's buffer (which it returns)."""
+        self.operator(np.ascontiguousarray(x), self.ap)
+        return self.ap
+
+
+def _unit_green(model):
+    """The unit Green operator of :class:`GreenJacobiSystem` for ``model``,
+    computed once per model and kept on it."""
+    cached = getattr(model, "_unit_green", None)
+    if cached is None:
+        (lam_c, mu_c), (lam_n, mu_n) = model.lame_cytoplasm, model.lame_nucleus
+        lam, mu = (lam_c, mu_c) if mu_c >= mu_n else (lam_n, mu_n)
+        cached = staggered.unit_green_operator(model.grid, max(lam, 0.0) / mu,
+                                               GreenJacobiSystem.shift)
+        model._unit_green = cached
+    return cached
+
+
 class _GeneralSystem:
     """Operator and preconditioner of a solve with a non-symmetric operator:
     the reference Fourier inverse plus the inverse diagonal ``jacobi``."""
@@ -343,6 +420,10 @@ class PreconditionedCG(MechanicsSolver):
         if norm0 == 0.0 or norm0 <= floor:
             return SolveResult(np.zeros_like(residual), None, 0, norm0, True)
         target = max(numerics.cg_tolerance * norm0, floor)
+        if mechanics.corner is not None:
+            system = GreenJacobiSystem(model, mechanics, mass)
+            return self._real_conjugate_gradients(system, residual, numerics, guess, target,
+                                                  norm0)
         reference = model.reference_moduli(mechanics, self.reference_factor)
         if model.geometry.symmetric_operator:
             jacobi = self.jacobi(model, mechanics, mass) if self.additive else None
@@ -373,6 +454,32 @@ class PreconditionedCG(MechanicsSolver):
             rz = rz_new
             kernels.add_scaled(p, z, beta)
             kernels.add_scaled(p_hat, z_hat, beta)
+        else:
+            logger.warning("CG stopped at cg_max_iterations = %d with relative residual %.3g",
+                           numerics.cg_max_iterations, math.sqrt(_dot(r, r)) / norm0)
+        return SolveResult(increment, None, iterations, math.sqrt(_dot(r, r)), converged)
+
+    @staticmethod
+    def _real_conjugate_gradients(system, residual, numerics, guess, target, norm0):
+        """Preconditioned conjugate gradients whose vectors are all real
+        (the operator is a real-space stencil)."""
+        increment, r, iterations, done = _start(residual, guess, system.apply, target, norm0)
+        if done:
+            return SolveResult(increment, None, iterations, math.sqrt(_dot(r, r)), True)
+        z, rz = system.precondition(r)
+        p = z.copy()
+        converged = False
+        while iterations < numerics.cg_max_iterations:
+            alpha = rz / system.operator(p, system.ap)
+            norm = math.sqrt(kernels.cg_update(increment, r, p, system.ap, alpha))
+            iterations += 1
+            if norm <= target:
+                converged = True
+                break
+            z, rz_new = system.precondition(r)
+            beta = rz_new / rz
+            rz = rz_new
+            kernels.add_scaled(p, z, beta)
         else:
             logger.warning("CG stopped at cg_max_iterations = %d with relative residual %.3g",
                            numerics.cg_max_iterations, math.sqrt(_dot(r, r)) / norm0)

@@ -116,7 +116,9 @@ def _stages(parts):
                    "adhesion_edge_width": description["adhesion_edge_width"]}
     removal = ReplaceAdhesion(field, description)
     return (Stage("contraction", p["contraction_duration"]),
-            Stage("relaxation", p["relaxation_duration"], changes=(removal,)))
+            # the relaxation's course is the result (the Kelvin–Voigt fit): marched
+            Stage("relaxation", p["relaxation_duration"], changes=(removal,),
+                  quasi_static=False))
 
 
 def _diagnostics(parts) -> Diagnostics:

@@ -113,8 +113,9 @@ def field_parameter(owner, field_name: str, *, name: str | None = None,
 
 #: the fields of :class:`~spectralcell.params.Numerics` every set-up exposes
 #: (``cg_max_iterations`` keeps its default)
-NUMERICS_FIELDS = ("scheme", "equilibrium_tolerance", "max_phase_change", "adaptive",
-                   "error_tolerance", "time_order", "cg_tolerance", "fft_backend", "fft_threads")
+NUMERICS_FIELDS = ("scheme", "discretisation", "equilibrium_method", "equilibrium_tolerance",
+                   "max_phase_change", "adaptive", "error_tolerance", "time_order",
+                   "cg_tolerance", "fft_backend", "fft_threads")
 
 
 def numerics_parameters(equilibrium_tolerance: float, tolerance_doc: str,

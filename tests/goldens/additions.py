@@ -30,7 +30,11 @@ VARIABLES: dict[str, str] = {
 #: parameter path in the ``parameters`` attribute (``"numerics.discretisation"``)
 #: → (its default value, the issue that added it)
 PARAMETERS: dict[str, tuple] = {
+    # the mechanics' discretisation and the way to a quasi-static equilibrium
     "numerics.discretisation": ("fourier", "issue 18"),
+    "setup.discretisation": ("fourier", "issue 18"),
+    "numerics.equilibrium_method": ("march", "issue 18"),
+    "setup.equilibrium_method": ("march", "issue 18"),
     # the interface model of every set-up and of its Cell (the seed formulation)
     "setup.interface_model": ("seed", "issue 19"),
     "cell.interface_model": ("seed", "issue 19"),
