@@ -13,7 +13,10 @@ Gustafsson & McBain 2020) and reads them as the set-ups read theirs:
   geometry of set-up 7), |ΔP|/E_C = 0.25, 0.5, 0.75, 1: ΔL_p and the wall
   factor ζ = 2π E_C ΔL_p/(3|ΔP| R_p) for which Theret's law returns E_C;
 * each at three meshes (the element size at the contact, or at the
-  pipette's rim, halved twice) for the convergence table;
+  pipette's rim, halved twice) for the convergence table; the pipette
+  with the rim's node bounded by the inner wall and by the face, two
+  choices that converge to one limit from either side: the value is their
+  mean at the finest mesh, half their difference its bracket;
 * with ``--nucleus``: the same readings with a concentric nucleus, E_N/E_C =
   1, 2, 5, 10 (V_N/V_C = 0.125 and 0.3 between the plates; R_N = 7.5 µm in
   the pipette).
@@ -56,10 +59,10 @@ def plates(geometry, fine, inclusion=None):
     return result, plate_moduli(result, PLATE_RADIUS, E_C, NU)
 
 
-def pipette(fine, inclusion=None, pressures=PRESSURES):
+def pipette(fine, inclusion=None, pressures=PRESSURES, corner="cap"):
     return aspiration(np.asarray(pressures) * E_C, radius=PIPETTE_CELL_RADIUS,
                       pipette_radius=PIPETTE_RADIUS, modulus=E_C, poisson_ratio=NU,
-                      inclusion=inclusion, mesh=PipetteMesh(fine=fine))
+                      inclusion=inclusion, mesh=PipetteMesh(fine=fine), corner=corner)
 
 
 def _linearity(pressure, increase):
@@ -81,13 +84,18 @@ def homogeneous():
                                 **reading})
             curves[name] = result
     for fine in RIM_SIZES:
-        result = pipette(fine)
-        table["pipette"].append({"fine_element_size": fine * PIPETTE_CELL_RADIUS,
-                                 "dofs": result["dofs"],
-                                 "aspiration_length_increase":
-                                     result["aspiration_length_increase"].tolist(),
-                                 "wall_factor": result["wall_factor"].tolist()})
-        curves["pipette"] = result
+        for corner in ("cap", "face"):
+            result = pipette(fine, corner=corner)
+            table["pipette"].append({"fine_element_size": fine * PIPETTE_CELL_RADIUS,
+                                     "corner": corner, "dofs": result["dofs"],
+                                     "aspiration_length_increase":
+                                         result["aspiration_length_increase"].tolist(),
+                                     "wall_factor": result["wall_factor"].tolist()})
+            curves[f"pipette_{corner}"] = result
+    # the two corner choices converge from either side: their mean is the value
+    curves["pipette"] = dict(curves["pipette_cap"])
+    for key in ("aspiration_length_increase", "wall_factor", "face_force", "bead_force"):
+        curves["pipette"][key] = 0.5 * (curves["pipette_cap"][key] + curves["pipette_face"][key])
     return table, curves
 
 
@@ -134,7 +142,15 @@ def dataset(curves, summary) -> xr.Dataset:
                             {"units": "nN", "long_name": "(F/L)·L, L = 4/3 R_C"})
     ds["aspiration_length_increase"] = ("pressure_ratio", pip["aspiration_length_increase"],
                                         {"units": "µm", "long_name": "ΔL_p, axial displacement "
-                                                                     "of the pole in the pipette"})
+                                                                     "of the pole in the pipette "
+                                                                     "(mean of the two corner "
+                                                                     "treatments)"})
+    ds["aspiration_length_bracket"] = (
+        "pressure_ratio", 0.5 * np.abs(curves["pipette_cap"]["aspiration_length_increase"]
+                                       - curves["pipette_face"]["aspiration_length_increase"]),
+        {"units": "µm", "long_name": "half the difference of ΔL_p between the two "
+                                     "treatments of the rim's node (the discretisation "
+                                     "bracket)"})
     ds["wall_factor"] = ("pressure_ratio", pip["wall_factor"],
                          {"units": "1", "long_name": "ζ = 2π E_C ΔL_p/(3|ΔP| R_p)"})
     ds["face_force"] = ("pressure_ratio", pip["face_force"],
@@ -167,6 +183,9 @@ def main(argv=None):
         "cylinder_effective_modulus_ratio": table["cylinder"][-1]["effective_modulus_ratio"],
         "pipette_pressure_ratio": pip["pressure"].tolist(),
         "pipette_aspiration_length_increase": pip["aspiration_length_increase"].tolist(),
+        "pipette_aspiration_length_half_bracket": (0.5 * np.abs(
+            curves["pipette_cap"]["aspiration_length_increase"]
+            - curves["pipette_face"]["aspiration_length_increase"])).tolist(),
         "pipette_wall_factor": pip["wall_factor"].tolist(),
         "pipette_theret_modulus_zeta_2.1_at_0.5": theret_modulus(
             0.5, PIPETTE_RADIUS, float(pip["aspiration_length_increase"][half])),

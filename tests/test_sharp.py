@@ -168,6 +168,22 @@ def test_pipette_balance_and_mesh_convergence():
     assert values[2] == pytest.approx(2.921, rel=2e-3)
 
 
+def test_pipette_corner_choices_bracket_the_limit():
+    """The rim's node bounded by the inner wall (the default) or by the
+    mouth face: ΔL_p converges to one limit from above and from below, the
+    gap halving with the rim's element size (measured 0.30 %, 0.20 %,
+    0.10 % of ΔL_p at R_C/200, R_C/400, R_C/800; limit 2.917-2.918 µm)."""
+    gaps = []
+    for fine in (1 / 200, 1 / 400):
+        mesh = PipetteMesh(fine=fine)
+        cap = aspiration([0.5], mesh=mesh)["aspiration_length_increase"][0]
+        face = aspiration([0.5], mesh=mesh, corner="face")["aspiration_length_increase"][0]
+        assert cap > face
+        gaps.append((cap - face) / cap)
+    assert gaps[1] < 0.7 * gaps[0]
+    assert gaps[1] < 3e-3
+
+
 def test_stiff_nucleus_stiffens_the_sphere():
     """A concentric nucleus R_N = R_C/2 ten times stiffer raises the Hertz
     modulus; a nucleus of the cytoplasm's modulus changes nothing."""
@@ -194,4 +210,4 @@ def test_reference_values_at_the_finest_meshes():
     assert sphere["log_slope"] == pytest.approx(1.544, abs=1e-3)
     assert cylinder["effective_modulus_ratio"] == pytest.approx(1.031, rel=1e-3)
     assert pipette["aspiration_length_increase"] == pytest.approx(
-        [1.548, 2.919, 4.248, 5.553], rel=2e-3)
+        [1.548, 2.919, 4.248, 5.553], rel=1e-3)   # rim node on the inner wall

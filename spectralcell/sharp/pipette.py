@@ -15,7 +15,9 @@ from the pipette's axis, +z).
 - Walls, frictionless and unilateral, small-displacement gaps: each
   surface node with R_p < r ≤ R_p + t is bounded by the mouth face, u_z ≤
   z_m − z; each node of the cap, the rim node r = R_p included, by the
-  inner wall, u_r ≤ R_p − r (the rim's corner belongs to the cap).
+  inner wall, u_r ≤ R_p − r (the rim's corner node belongs to the cap;
+  ``corner='face'`` gives it to the face instead: the two choices converge
+  to the same ΔL_p from either side).
 - Bead: the bead of the set-up (radius R_b = 4 µm, overlapping the cell by
   one interface width w = 0.5 µm) holds the opposite pole through a spring
   about 150 times stiffer than the cell (Y_b/w ≈ 10 kPa/µm against E_C/R_C
@@ -93,7 +95,8 @@ def _target(radius, pipette_radius, patch_radius, m):
     return target
 
 
-def _constraints(body, radius, pipette_radius, wall_thickness, rim_angle, patch_angle):
+def _constraints(body, radius, pipette_radius, wall_thickness, rim_angle, patch_angle,
+                 corner="cap"):
     """The supports, the contact candidates and their gaps, the loaded cap
     and the DOFs that are read (see the module notes)."""
     mesh = body.basis.mesh
@@ -103,9 +106,11 @@ def _constraints(body, radius, pipette_radius, wall_thickness, rim_angle, patch_
     _, theta = _polar(x)
     tol = 1e-9
     on_patch = nodes[theta >= patch_angle - tol]
-    face = nodes[(x[0] > pipette_radius * (1 + tol)) &
+    rim = np.abs(x[0] - pipette_radius) <= tol * pipette_radius
+    in_cap = (theta <= rim_angle + tol) & (x[0] > tol * radius)
+    face = nodes[((x[0] > pipette_radius * (1 + tol)) | (rim & (corner == "face"))) &
                  (x[0] <= pipette_radius + wall_thickness) & (x[1] > 0)]
-    cap = nodes[(theta <= rim_angle + tol) & (x[0] > tol * radius)]
+    cap = nodes[in_cap & ~(rim & (corner == "face"))]
     fixed = np.unique(np.concatenate([
         _side_dofs(body, mesh, 0.0, 0), _side_dofs(body, mesh, math.pi, 0),
         _component_dofs(body.basis, on_patch, 0), _component_dofs(body.basis, on_patch, 1)]))
@@ -123,7 +128,7 @@ def _constraints(body, radius, pipette_radius, wall_thickness, rim_angle, patch_
 
 def aspiration(pressures, radius=15.0, pipette_radius=5.0, wall_thickness=2.5,
                modulus=1.0, poisson_ratio=0.48, inclusion=None, patch_radius=None,
-               mesh=None):
+               mesh=None, corner="cap"):
     """Aspiration length ΔL_p(|ΔP|) of the sharp problem.
 
     Parameters
@@ -140,6 +145,9 @@ def aspiration(pressures, radius=15.0, pipette_radius=5.0, wall_thickness=2.5,
         Radius a_b of the bonded patch (µm); default
         :func:`bead_patch_radius` of the set-up's bead and w = 0.5 µm.
     mesh : PipetteMesh, optional
+    corner : {"cap", "face"}
+        Which wall bounds the rim's node r = R_p: the inner wall (u_r ≤ 0)
+        or the mouth face (u_z ≤ 0).
 
     Returns
     -------
@@ -150,6 +158,8 @@ def aspiration(pressures, radius=15.0, pipette_radius=5.0, wall_thickness=2.5,
         axial force the patch takes, positive along −z), ``suction_force``
         (nN, |ΔP| times the cap's projected area π R_p²), ``dofs``.
     """
+    if corner not in ("cap", "face"):
+        raise ValueError(f"corner = {corner!r} must be 'cap' or 'face'")
     m = mesh or PipetteMesh()
     patch = bead_patch_radius(radius) if patch_radius is None else patch_radius
     rim_angle = math.asin(pipette_radius / radius)
@@ -161,7 +171,8 @@ def aspiration(pressures, radius=15.0, pipette_radius=5.0, wall_thickness=2.5,
                          breaks=(rim_angle, patch_angle))
     mesh_ = sector.mesh
     body = assemble(mesh_, "axisymmetric", region_moduli(modulus, poisson_ratio, inclusion))
-    parts = _constraints(body, radius, pipette_radius, wall_thickness, rim_angle, patch_angle)
+    parts = _constraints(body, radius, pipette_radius, wall_thickness, rim_angle, patch_angle,
+                         corner)
     solver = ContactSolver(body, parts["fixed"], parts["candidates"])
     unit = body.pressure_load(parts["cap_facets"], 1.0)
     pole_dof, patch_dofs, gap = parts["pole"], parts["patch"], parts["gap"]
