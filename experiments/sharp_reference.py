@@ -181,6 +181,8 @@ def main(argv=None):
         "sphere_effective_modulus_ratio": table["sphere"][-1]["effective_modulus_ratio"],
         "sphere_log_slope": table["sphere"][-1]["log_slope"],
         "cylinder_effective_modulus_ratio": table["cylinder"][-1]["effective_modulus_ratio"],
+        "cylinder_closed_form_modulus_ratio":
+            table["cylinder"][-1]["closed_form_modulus_ratio"],
         "pipette_pressure_ratio": pip["pressure"].tolist(),
         "pipette_aspiration_length_increase": pip["aspiration_length_increase"].tolist(),
         "pipette_aspiration_length_half_bracket": (0.5 * np.abs(

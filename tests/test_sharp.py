@@ -17,6 +17,7 @@ from spectralcell.sharp import (ContactSolver, PipetteMesh, PlateMesh, aspiratio
                                 assemble, lame_error, plate_compression, plate_moduli,
                                 region_moduli)
 from spectralcell.sharp.fem import _component_dofs  # noqa: E402
+from spectralcell.sharp.plates import johnson_cylinder_compression  # noqa: E402
 from spectralcell.sharp.problems import _side_dofs  # noqa: E402
 
 E, NU = 1.0, 0.48
@@ -123,10 +124,7 @@ def test_cylinder_matches_johnson_at_small_loads():
     result = plate_compression("plane-strain", [0.002, 0.005], radius=radius,
                                mesh=PlateMesh(fine=1 / 100, contact_angle=0.15),
                                candidate_angle=0.25)
-    p = result["force_per_length"]
-    reduced = E / (1 - NU ** 2)
-    half_width = np.sqrt(4 * p * radius / (np.pi * reduced))
-    johnson = 2 * p / (np.pi * reduced) * (2 * np.log(4 * radius / half_width) - 1)
+    johnson = johnson_cylinder_compression(result["force_per_length"], radius, E, NU)
     assert result["delta"] == pytest.approx(johnson, rel=2e-3)
 
 
@@ -145,6 +143,8 @@ def test_plate_readings_are_mesh_converged(geometry):
     if geometry == "axisymmetric":
         assert fine["log_slope"] == pytest.approx(coarse["log_slope"], abs=1e-3)
         assert fine["log_slope"] == pytest.approx(1.544, abs=2e-3)
+    else:   # Johnson's closed form, B fixed by E, reads 1 % soft over the window
+        assert fine["closed_form_modulus_ratio"] == pytest.approx(0.989, rel=2e-3)
 
 
 def test_pipette_balance_and_mesh_convergence():

@@ -13,10 +13,12 @@ docs/sharp-reference.md gives the formulation, the meshes and the values.
 from .fem import ContactSolver, assemble, lame, region_moduli
 from .mesh import SectorMesh, sector_mesh
 from .pipette import PipetteMesh, aspiration, bead_patch_radius, theret_modulus
-from .plates import FIT_COMPRESSIONS, PlateMesh, plate_compression, plate_moduli
+from .plates import (FIT_COMPRESSIONS, PlateMesh, johnson_cylinder_compression,
+                     plate_compression, plate_moduli)
 from .problems import lame_displacement, lame_error
 
 __all__ = ["ContactSolver", "FIT_COMPRESSIONS", "PipetteMesh", "PlateMesh", "SectorMesh",
-           "aspiration", "assemble", "bead_patch_radius", "lame", "lame_displacement",
+           "aspiration", "assemble", "bead_patch_radius", "johnson_cylinder_compression",
+           "lame", "lame_displacement",
            "lame_error", "plate_compression", "plate_moduli", "region_moduli", "sector_mesh",
            "theret_modulus"]

@@ -19,6 +19,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
+from scipy.optimize import curve_fit
 
 from ..fits import fit_cylinder, fit_hertz
 from .fem import ContactSolver, _component_dofs, assemble, boundary_nodes, region_moduli
@@ -127,14 +128,33 @@ def plate_compression(geometry="axisymmetric", compressions=FIT_COMPRESSIONS, ra
     return out
 
 
+def johnson_cylinder_compression(force_per_length, radius, modulus, poisson_ratio):
+    """δ = (2P(1 − ν²)/(πE)) (2 ln(4R/b) − 1), b² = 4PR(1 − ν²)/(πE): the
+    compression (µm) of a cylinder between two plates under the force per
+    length P (nN/µm) in closed form (Johnson, Contact Mechanics, 1985,
+    §5.6): :func:`spectralcell.fits.cylinder_compression` with a and B
+    fixed by E, ν and R."""
+    p = np.asarray(force_per_length, dtype=float)
+    reduced = modulus / (1 - poisson_ratio ** 2)
+    half_width = np.sqrt(4 * p * radius / (np.pi * reduced))
+    return 2 * p / (np.pi * reduced) * (2 * np.log(4 * radius / half_width) - 1)
+
+
 def plate_moduli(result, radius=12.5, modulus=1.0, poisson_ratio=0.48):
     """The set-up's readings of a :func:`plate_compression` result over
     its whole range: Hertz's E_eff/E_C and log-log slope (axial symmetry,
     :func:`spectralcell.fits.fit_hertz`), or the cylinder law's E_eff/E_C
-    (plane strain, :func:`spectralcell.fits.fit_cylinder`)."""
+    (plane strain, :func:`spectralcell.fits.fit_cylinder`, a and B free)
+    and, beside it, ``closed_form_modulus_ratio``: the E/E_C of the
+    least-squares fit of δ by :func:`johnson_cylinder_compression` (one
+    parameter, B fixed by E)."""
     if "force_per_length" in result:
         fit = fit_cylinder(result["delta"], result["force_per_length"], poisson_ratio)
+        closed, _ = curve_fit(lambda p, e: johnson_cylinder_compression(p, radius, e,
+                                                                        poisson_ratio),
+                              result["force_per_length"], result["delta"], p0=(modulus,))
         return {"effective_modulus_ratio": fit["effective_modulus"] / modulus,
+                "closed_form_modulus_ratio": float(closed[0]) / modulus,
                 "r_squared": fit["r_squared"], "scale": fit["scale"]}
     fit = fit_hertz(result["delta"], result["force"], radius, poisson_ratio)
     return {"effective_modulus_ratio": fit["effective_modulus"] / modulus,
