@@ -184,6 +184,17 @@ def test_pipette_corner_choices_bracket_the_limit():
     assert gaps[1] < 3e-3
 
 
+def test_pressing_the_cell_into_the_face_stiffens_it_a_little():
+    """With the face lowered 0.11 µm (how far a diffuse cell relaxes into
+    its soft walls) ΔL_p, counted from the pressed state, is smaller, by
+    less than 2 % (measured 0.8 %): the sharp cell's just-touching start
+    is not what separates it from a diffuse one."""
+    mesh = PipetteMesh(fine=1 / 200)
+    touching = aspiration([0.5], mesh=mesh)["aspiration_length_increase"][0]
+    pressed = aspiration([0.5], mesh=mesh, indentation=0.11)["aspiration_length_increase"][0]
+    assert 0.98 * touching < pressed < touching
+
+
 def test_stiff_nucleus_stiffens_the_sphere():
     """A concentric nucleus R_N = R_C/2 ten times stiffer raises the Hertz
     modulus; a nucleus of the cytoplasm's modulus changes nothing."""

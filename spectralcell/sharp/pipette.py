@@ -96,7 +96,7 @@ def _target(radius, pipette_radius, patch_radius, m):
 
 
 def _constraints(body, radius, pipette_radius, wall_thickness, rim_angle, patch_angle,
-                 corner="cap"):
+                 corner="cap", indentation=0.0):
     """The supports, the contact candidates and their gaps, the loaded cap
     and the DOFs that are read (see the module notes)."""
     mesh = body.basis.mesh
@@ -114,7 +114,7 @@ def _constraints(body, radius, pipette_radius, wall_thickness, rim_angle, patch_
     fixed = np.unique(np.concatenate([
         _side_dofs(body, mesh, 0.0, 0), _side_dofs(body, mesh, math.pi, 0),
         _component_dofs(body.basis, on_patch, 0), _component_dofs(body.basis, on_patch, 1)]))
-    mouth = math.sqrt(radius ** 2 - pipette_radius ** 2)
+    mouth = math.sqrt(radius ** 2 - pipette_radius ** 2) - indentation
     gap = np.concatenate([mouth - mesh.doflocs[1, face], pipette_radius - mesh.doflocs[0, cap]])
     candidates = np.concatenate([_component_dofs(body.basis, face, 1),
                                  _component_dofs(body.basis, cap, 0)])
@@ -128,7 +128,7 @@ def _constraints(body, radius, pipette_radius, wall_thickness, rim_angle, patch_
 
 def aspiration(pressures, radius=15.0, pipette_radius=5.0, wall_thickness=2.5,
                modulus=1.0, poisson_ratio=0.48, inclusion=None, patch_radius=None,
-               mesh=None, corner="cap"):
+               mesh=None, corner="cap", indentation=0.0):
     """Aspiration length ΔL_p(|ΔP|) of the sharp problem.
 
     Parameters
@@ -148,6 +148,11 @@ def aspiration(pressures, radius=15.0, pipette_radius=5.0, wall_thickness=2.5,
     corner : {"cap", "face"}
         Which wall bounds the rim's node r = R_p: the inner wall (u_r ≤ 0)
         or the mouth face (u_z ≤ 0).
+    indentation : float
+        The face lowered by this much (µm) below the rim's height, pressing
+        the cell before any suction (a diffuse cell relaxed against its
+        soft walls sits about 0.1 µm into them); ΔL_p is counted from that
+        pressed state.
 
     Returns
     -------
@@ -172,7 +177,7 @@ def aspiration(pressures, radius=15.0, pipette_radius=5.0, wall_thickness=2.5,
     mesh_ = sector.mesh
     body = assemble(mesh_, "axisymmetric", region_moduli(modulus, poisson_ratio, inclusion))
     parts = _constraints(body, radius, pipette_radius, wall_thickness, rim_angle, patch_angle,
-                         corner)
+                         corner, indentation)
     solver = ContactSolver(body, parts["fixed"], parts["candidates"])
     unit = body.pressure_load(parts["cap_facets"], 1.0)
     pole_dof, patch_dofs, gap = parts["pole"], parts["patch"], parts["gap"]
@@ -180,10 +185,12 @@ def aspiration(pressures, radius=15.0, pipette_radius=5.0, wall_thickness=2.5,
     stiffness = body.stiffness.tocsr()
     rows = {"aspiration_length_increase": [], "face_force": [], "bead_force": []}
     pressures = np.asarray(pressures, dtype=float)
+    start = float(solver.solve(0.0 * unit, gap).displacement[pole_dof])   # pressed, no suction
     for pressure in pressures:
         load = pressure * unit
         solution = solver.solve(load, gap)
-        rows["aspiration_length_increase"].append(float(solution.displacement[pole_dof]))
+        rows["aspiration_length_increase"].append(float(solution.displacement[pole_dof])
+                                                  - start)
         rows["face_force"].append(float(solution.reaction[:faces].sum()))
         reaction = stiffness[patch_dofs] @ solution.displacement - load[patch_dofs]
         rows["bead_force"].append(float(-reaction.sum()))
