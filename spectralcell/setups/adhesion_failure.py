@@ -13,6 +13,13 @@ uniform grid of 201 times from the removal until the change first reaches
 99 % of its final value (linear interpolation of the records), so that the
 fit depends neither on how the steps were spaced nor on when the
 equilibrium test ended the run.
+
+The nucleus' mean stress is recorded every step, of the full stress
+(``nucleus_mean_stress``, ⟨½tr Σ⟩_ψ) and of its elastic part σ = Σ − Σ_act
+(``nucleus_elastic_mean_stress``); the source's readings are their relative
+drops from the contracted equilibrium before the removal to the end of the
+relaxation, (before − after)/|before|: ``nucleus_stress_drop`` and
+``nucleus_elastic_stress_drop`` (docs/model.md, "The source's readings").
 """
 
 from __future__ import annotations

@@ -32,6 +32,13 @@ with ``effective_modulus`` = E'(1 − ν²), its error, R² and the log-log
 slope; in plane strain δ = a (F/L) ln(B/sqrt(F/L)) with
 ``effective_modulus`` = 4(1 − ν²)/(πa). Snapshots of the fields at the end
 of every step.
+
+The source's readings (docs/model.md, "The source's readings"), on the
+same ``compression`` dimension: ``plate_force_seed``, its compression force
+F_seed = ∫|∇·Σ| ρ dV over the whole domain (both plates) at each step's
+equilibrium ((F/L)·L in plane strain; every step as ``seed_force``), and
+``plate_travel`` δ = H₀ − 2h, the plates' travel since first contact (the
+gap 2h between the faces equal to the cell's height H₀; negative before).
 """
 
 from __future__ import annotations

@@ -18,7 +18,10 @@ same curve).
 Outputs, besides those of every run: ``plate_force(time)`` with the
 coordinate ``compression(time)`` = δ/(2R_C), δ = H₀ − H(t) (v > 0; for
 v = 0, ``plate_force(compression)`` and the Hertz or cylinder fit of
-plate-compression), and ``force_at_compression_limit``: the plate force at
+plate-compression), the source's readings ``plate_force_seed`` F_seed =
+∫|∇·Σ| ρ dV and ``plate_travel`` δ = H₀ − 2h (on ``time`` while the plates
+move, on ``compression`` at v = 0; docs/model.md, "The source's readings"),
+and ``force_at_compression_limit``: the plate force at
 the last time (v = 0: the last equilibrium) with δ/(2R_C) ≤
 ``compression_limit`` (the model: 0.05), with that compression in
 ``compression_at_limit``.
@@ -37,7 +40,8 @@ curve and its contact-law fit (``effective_modulus`` E_eff), it records
   (ξ|Δu|²/Δt: second-order accurate for a smooth relaxation), independently
   of E_ε, so that the balance below checks the scheme and is no identity;
 * ``suppression_energy(time)``: E_γ = ½∫γ(1 − h(ρ))|u|² dV, the energy of
-  the springs that hold the outside;
+  the springs that hold the outside (:func:`spectralcell.energetics.suppression_energy`),
+  part of the elastic energy: E_0 = (E_ε + E_γ)(0) (``initial_elastic_energy``);
 * ``interface_work(time)``: W(t) = ∫₀ᵗ P dt' since the removal, the work of
   the moving interfaces on the stored energy
   (:meth:`~spectralcell.model.Model.interface_power`: where h(ρ) and h(ψ)
@@ -54,6 +58,9 @@ the removal) with their R², ``relaxation_time`` τ_R the mean of the two,
   ``RELAXATION_CG_TOLERANCE`` (10⁻³, or ``cg_tolerance`` if that is
   smaller; the default 3·10⁻² of the other runs leaves a drift of 1–2 %),
   and then it is about 4·10⁻⁴;
+* ``elastic_energy_balance_error``: max |E_ε + E_γ + D − E_0|/E_0, the
+  identity E_ε + E_γ + D = E_0 without W (within ``energy_balance_error``
+  of max|W|/E_0; 1.1 % at the tests' 64² sphere);
 * ``strain_dissipation_balance_error``, the model's E_ε + D = E_0 taken
   literally: max |E_ε + D − E_0|/E_0. It misses E_γ(0) and W, which are
   diffuse-interface effects: the compressed cell's displacement reaches
