@@ -195,6 +195,14 @@ def test_pressing_the_cell_into_the_face_stiffens_it_a_little():
     assert 0.98 * touching < pressed < touching
 
 
+def test_a_contact_beyond_the_candidates_is_refused():
+    """A compression whose contact would reach past the candidate nodes
+    is an error, not a silently truncated contact."""
+    with pytest.raises(RuntimeError, match="candidate"):
+        plate_compression("axisymmetric", [0.1], mesh=PlateMesh(fine=1 / 25, contact_angle=0.1),
+                          candidate_angle=0.2)
+
+
 def test_stiff_nucleus_stiffens_the_sphere():
     """A concentric nucleus R_N = R_C/2 ten times stiffer raises the Hertz
     modulus; a nucleus of the cytoplasm's modulus changes nothing."""

@@ -102,8 +102,8 @@ def plate_compression(geometry="axisymmetric", compressions=FIT_COMPRESSIONS, ra
     m = sector.mesh
     facets, _ = _outer_facets(m, radius)
     nodes = boundary_nodes(m, facets)
-    s, theta = _polar(m.doflocs[:, nodes])
-    nodes = nodes[theta < candidate_angle]
+    _, theta = _polar(m.doflocs[:, nodes])
+    nodes, theta = nodes[theta < candidate_angle], theta[theta < candidate_angle]
     candidates = _component_dofs(body.basis, nodes, 1)
     fixed = np.concatenate([_side_dofs(body, m, 0.0, 0), _side_dofs(body, m, 0.5 * np.pi, 1)])
     solver = ContactSolver(body, fixed, candidates)
@@ -116,6 +116,10 @@ def plate_compression(geometry="axisymmetric", compressions=FIT_COMPRESSIONS, ra
         solution = solver.solve(load, face - height)
         forces.append(float(solution.reaction.sum()))
         touching = m.doflocs[0, nodes[solution.active]]
+        if touching.size and theta[solution.active].max() >= theta.max() - 1e-12:
+            raise RuntimeError(f"plate_compression: at δ/(2R_C) = {c:g} the contact reaches "
+                               f"the last candidate node (θ = {theta.max():.3g} rad); raise "
+                               f"candidate_angle and the mesh's contact_angle")
         widths.append(float(touching.max()) if touching.size else 0.0)
     forces = np.array(forces)
     out = {"compression": compressions, "delta": 2 * radius * compressions,
