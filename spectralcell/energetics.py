@@ -92,7 +92,7 @@ def stress_divergence(model, rho, psi, displacement, displacement_hat=None):
 
 def seed_compression_force(model, rho, psi, displacement, displacement_hat=None) -> float:
     """F_seed = ∫ |∇·Σ| ρ dV over the whole domain: the compression force
-    of the source's reading (docs/model.md, "Set-up readings"), nN in axial
+    of the source's readings (docs/model.md, "The source's readings"), nN in axial
     symmetry, nN/µm (per length) in plane strain.
 
     |∇·Σ| is the length of the vector ∇·Σ (:func:`stress_divergence`), the

@@ -27,7 +27,7 @@ from __future__ import annotations
 import numpy as np
 import xarray as xr
 
-from .. import diagnostics, energetics, io, shapes
+from .. import energetics, io, shapes
 from ..fits import fit_kelvin_voigt
 from ..forces import ElasticFoundation
 from ..geometry import PlaneStress
@@ -187,7 +187,7 @@ def stress_drop(before: float, after: float) -> float:
 
 
 def _stress_drops(total_before, total_after, elastic_before, elastic_after) -> dict:
-    """The source's readings of set-up 3 (docs/model.md, "Set-up readings"):
+    """The source's readings of set-up 3 (docs/model.md, "The source's readings"):
     the relative drops of the nucleus' mean stress from the contracted
     equilibrium before the removal to the end of the relaxation, of the full
     stress Σ and of its elastic part σ = Σ − Σ_act."""

@@ -216,7 +216,7 @@ def stages(parts) -> tuple:
     return programme
 
 
-#: long name of the source's compression force (docs/model.md, "Set-up readings")
+#: long name of the source's force (docs/model.md, "The source's readings")
 SEED_FORCE = "the source's compression force F_seed = ∫|∇·Σ| ρ dV over the domain (both plates)"
 
 
@@ -320,7 +320,7 @@ def plate_travel(start_height, position):
     return start_height - 2.0 * np.asarray(position, dtype=float)
 
 
-#: long name of ``plate_travel`` (docs/model.md, "Set-up readings")
+#: long name of ``plate_travel`` (docs/model.md, "The source's readings")
 TRAVEL = ("the plates' travel from first contact δ = H₀ − 2h (both plates; first contact: "
           "the gap 2h between the faces equal to the cell's height H₀ before the "
           "compression; negative before it)")
