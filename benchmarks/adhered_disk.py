@@ -1,7 +1,7 @@
 """Cost of the adhered-disk set-up (``spectralcell.setups.adhered_disk``): one line of JSON.
 
     python benchmarks/adhered_disk.py --grid 512 [--scheme semi-implicit] [--dt 0.01]
-        [--cg-tolerance 0.03]
+        [--cg-tolerance 0.03] [--discretisation rotated] [--equilibrium-method static]
 
 Fields:
 
@@ -22,6 +22,8 @@ Fields:
 ``steps_to_equilibrium``, ``seconds_to_equilibrium``, ``fft_equivalents_to_equilibrium``
     from rest until the edge displacement u_r(r_C) stays within 0.1 % of
     its final value (the final value is that of the converged run).
+``seconds_in_all``, ``fft_equivalents_in_all``
+    the whole run, from rest until the residual is below the tolerance.
 ``iterations_per_step``, ``fft_equivalents_per_iteration``
     for schemes with an inner solve (``implicit-pcg``).
 
@@ -81,6 +83,10 @@ def main(argv=None):
     parser.add_argument("--tolerance", type=float, default=None,
                         help="equilibrium tolerance of the run (default: the set-up's)")
     parser.add_argument("--threads", type=int, default=1)
+    parser.add_argument("--discretisation", default=None,
+                        help="mechanics discretisation (default: the set-up's)")
+    parser.add_argument("--equilibrium-method", default=None,
+                        help="march or static (default: the set-up's)")
     parser.add_argument("--cg-tolerance", type=float, default=None,
                         help="implicit-pcg inner-solve tolerance (default: the set-up's)")
     args = parser.parse_args(argv)
@@ -91,6 +97,10 @@ def main(argv=None):
         settings["equilibrium_tolerance"] = args.tolerance
     if args.cg_tolerance is not None:
         settings["cg_tolerance"] = args.cg_tolerance
+    if args.discretisation is not None:
+        settings["discretisation"] = args.discretisation
+    if args.equilibrium_method is not None:
+        settings["equilibrium_method"] = args.equilibrium_method
     run = sc.setups.adhered_disk(**settings)
     model, stepper = run.model, run.stepper
     grid = model.grid
@@ -132,7 +142,8 @@ def main(argv=None):
 
     last[0] = time.perf_counter()
     state, history = integrate(stepper, run.state, run.t_end, until_equilibrium=True,
-                               progress=False, callback=callback)
+                               progress=False, callback=callback,
+                               static=stepper.numerics.equilibrium_method == "static")
     for _ in range(5):
         sample_ffts()
     fft_seconds = float(np.median(forward_samples))
@@ -148,6 +159,8 @@ def main(argv=None):
 
     result = {
         "benchmark": "adhered_disk", "grid": args.grid, "scheme": args.scheme,
+        "discretisation": stepper.numerics.discretisation,
+        "equilibrium_method": stepper.numerics.equilibrium_method,
         "dt_max": args.dt, "fft_backend": model.fft.backend, "threads": args.threads,
         "fft_ms": 1e3 * fft_seconds,
         "fft_ms_spread": [1e3 * float(np.percentile(forward_samples, q)) for q in (10, 90)],
@@ -164,6 +177,8 @@ def main(argv=None):
         "fft_equivalents_to_equilibrium": seconds / fft_seconds,
         "fft_equivalents_to_equilibrium_in_cache": seconds / fft_in_cache,
         "steps_run": history.steps, "converged": history.converged,
+        "seconds_in_all": float(np.sum(walls)),
+        "fft_equivalents_in_all": float(np.sum(walls)) / fft_seconds,
         "final_residual": float(history.residual[-1]),
         "final_edge_displacement": float(final),
         "rejected_steps": int(np.sum(history.rejected)),

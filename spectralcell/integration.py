@@ -33,6 +33,8 @@ class History:
     records: dict = field(default_factory=dict)
     ffts: int = 0
     steps: int = 0
+    #: inner mechanics solves that stagnated (StepInfo.stagnations summed)
+    stagnations: int = 0
     converged: bool = False
     #: residual of the final state when the run stopped at equilibrium, else
     #: the residual at the start of the last step
@@ -247,6 +249,7 @@ class _Loop:
                 output.finish(state, history)
             raise
         history.ffts += info.ffts
+        history.stagnations += info.stagnations
         history.final_residual = info.residual
         if self.until_equilibrium and info.residual <= self.tolerance:
             history.converged = True

@@ -222,6 +222,7 @@ class Run:
         ResultStream(out).truncate(*counts, fallback_series=series,
                                    template=stream_template(self))
         history = History.from_arrays(series, steps=counters["steps"], ffts=counters["ffts"],
+                                      stagnations=counters.get("stagnations", 0),
                                       converged=bool(counters["converged"]),
                                       final_residual=counters["final_residual"])
         self.state = state
@@ -458,6 +459,9 @@ def complete_dataset(ds, run: Run, history, elapsed, scalars: dict, diagnostic_u
     common = {
         "steps": (history.steps, "1", "time steps taken"),
         "fft_count": (history.ffts, "1", "FFTs performed (counted by the FFT engine)"),
+        "inner_solve_stagnations": (history.stagnations, "1",
+                                    "inner mechanics solves that stagnated (BiCGSTAB after "
+                                    "its restarts)"),
         "wall_time": (elapsed, "s", "wall-clock time of the run (of all its parts, resumed)"),
         "converged": (int(history.converged), "1",
                       "1 if the (last) equilibrium test was met"),

@@ -9,13 +9,17 @@ pseudo-time at steps limited by the interface's motion. Each static step
 1. the force imbalance r₀ = ∇·Σ(u) + F_tot(u) for the phase fields as they
    are (their derivatives and the mechanics' coefficients);
 2. the static solve A'(ρ, ψ) δ = r₀ (no mass term) by the scheme's inner
-   solver, to a tenth of the equilibrium tolerance: u ← u + δ is the
-   equilibrium of the frozen phase fields;
+   solver, inexact: to ``cg_tolerance`` of its right-hand side (at least to
+   a tenth of the equilibrium tolerance), since the transport changes the
+   forces by more; u ← u + δ is about the equilibrium of the frozen phase
+   fields;
 3. the phase fields' transport with the increment δ: the material moved by
    δ carries them, ∂φ/∂s + δ·∇φ = (phase-field relaxation), integrated over
    s ∈ [0, 1] in n substeps of the time scheme's phase update with the
    velocity δ/(n Δt) (n so that each substep changes φ by at most
-   ``max_phase_change``, as a time step would).
+   ``max_phase_change``, as a time step would; n Δt at least the
+   interface's relaxation time w²/D, so that the profile the transport
+   strained relaxes at the pace of the outer iteration).
 
 The outer iteration ends when the residual at the start of a step is below
 ``equilibrium_tolerance`` (the test of :func:`spectralcell.integration.integrate`).
@@ -31,7 +35,6 @@ docs/model.md, "Quasi-static stages as statics".
 
 from __future__ import annotations
 
-import dataclasses
 import math
 
 import numpy as np
@@ -65,8 +68,9 @@ def static_step(stepper, state, dt_limit=None):
     if residual <= numerics.equilibrium_tolerance:
         return state, StepInfo(0.0, residual, 0.0, ffts=fft.transform_count - counted)
     floor = 0.1 * numerics.equilibrium_tolerance * math.sqrt(drive_sq)
-    solve = dataclasses.replace(numerics, cg_tolerance=min(numerics.cg_tolerance, 1e-12))
-    result = stepper.solver.solve(model, mechanics, r0, 0.0, solve, floor)
+    # an inexact solve (to cg_tolerance of its residual, at least to the
+    # floor): the transport changes the forces by more anyway
+    result = stepper.solver.solve(model, mechanics, r0, 0.0, numerics, floor)
     increment = result.increment
     displacement = state.displacement + increment
     if not np.all(np.isfinite(displacement)):

@@ -351,6 +351,7 @@ def write_checkpoint(path, state, history, *, run_settings: dict, stream_counts,
     for name, values in series.items():
         data[f"series_{name}"] = (("record",), np.asarray(values, dtype=float))
     counters = {"steps": history.steps, "ffts": history.ffts,
+                "stagnations": history.stagnations,
                 "converged": int(history.converged),
                 "final_residual": float(history.final_residual)}
     attrs = {"spectralcell_checkpoint": CHECKPOINT_VERSION, "time": float(state.time),

@@ -198,7 +198,9 @@ def test_interrupted_and_resumed_run_equals_the_uninterrupted_one(tmp_path):
     reference = sc.setups.adhered_disk(**parameters).execute(
         progress=False, out=tmp_path / "reference.nc", **SCHEDULES)
     out = tmp_path / "interrupted.nc"
-    run = _interrupting(sc.setups.adhered_disk(**parameters), calls=7, pause=2.0)
+    # a pause longer than the whole uninterrupted run (whatever the machine's load)
+    pause = 0.5 + 1.5 * float(reference.wall_time)
+    run = _interrupting(sc.setups.adhered_disk(**parameters), calls=7, pause=pause)
     with pytest.raises(KeyboardInterrupt):
         run.execute(progress=False, out=out, **SCHEDULES)
     with xr.open_dataset(out) as partial:  # the file shows where the run stopped
@@ -214,8 +216,8 @@ def test_interrupted_and_resumed_run_equals_the_uninterrupted_one(tmp_path):
             if name != "wall_time":
                 assert np.array_equal(reference[name].values, ds[name].values,
                                       equal_nan=True), name
-    assert part >= 2.0  # the checkpoint keeps the wall time of the interrupted part
-    assert float(resumed.wall_time) >= 2.0 > float(reference.wall_time)
+    assert part >= pause  # the checkpoint keeps the wall time of the interrupted part
+    assert float(resumed.wall_time) >= pause > float(reference.wall_time)
 
 
 @pytest.mark.faults

@@ -114,3 +114,30 @@ def test_registry_adds_a_solver_in_one_class():
             add_solver(Another)
     finally:
         SOLVERS.pop("test-another", None)
+
+
+def test_every_dataset_counts_the_stagnated_inner_solves(monkeypatch):
+    """``inner_solve_stagnations`` (issue 18): the stagnated solves of the
+    run's steps, summed; here every third solve is made to report one."""
+    import dataclasses
+
+    import spectralcell as sc
+    from spectralcell import solvers
+
+    original = solvers.PreconditionedCG._solve
+    calls = {"n": 0, "stagnated": 0}
+
+    def flaky(self, *args):
+        result = original(self, *args)
+        calls["n"] += 1
+        if calls["n"] % 3 == 0:
+            calls["stagnated"] += 1
+            return dataclasses.replace(result, stagnated=True)
+        return result
+
+    monkeypatch.setattr(solvers.PreconditionedCG, "_solve", flaky)
+    ds = sc.setups.adhered_disk(grid=48, t_end=0.05, fft_backend="scipy").execute(
+        progress=False)
+    assert calls["stagnated"] > 0
+    assert int(ds.inner_solve_stagnations) == calls["stagnated"]
+    assert ds.inner_solve_stagnations.attrs["units"] == "1"

@@ -13,6 +13,8 @@ addition is declared here with the issue that made it, so that
 
 #: variable name → the issue that added it
 VARIABLES: dict[str, str] = {
+    # the count of stagnated inner solves, in every dataset
+    "inner_solve_stagnations": "issue 18",
     # the source's readings (docs/model.md, "Set-up readings"): plates (set-ups 4, 6)
     **{name: "issue 19" for name in (
         "seed_force", "seed_force_per_length", "plate_force_seed",
