@@ -17,6 +17,7 @@ import numpy as np
 import pytest
 
 import spectralcell as sc
+import spectralcell.results  # noqa: F401  (sc.results)
 from spectralcell import energetics
 from spectralcell.forces import Plates
 from spectralcell.model import interpolation
@@ -376,5 +377,9 @@ def test_the_command_line_takes_and_refuses_an_interface_model(tmp_path, capsys)
                      "--out", str(out)]) == 2
     assert "interface_model = 'sharp' is not one of ['seed']" in capsys.readouterr().err
     assert not out.exists()
+    assert cli.main(["run", "adhered-disk", "--quick", "--set", "interface_model=seed",
+                     "--out", str(out), "--no-png"]) == 0
+    with sc.results.open_result(out) as ds:
+        assert sc.io.parameters_of(ds)["cell"]["interface_model"] == "seed"
     assert cli.main(["list", "micropipette"]) == 0
     assert "interface_model = seed" in capsys.readouterr().out
