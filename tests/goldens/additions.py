@@ -15,7 +15,7 @@ addition is declared here with the issue that made it, so that
 VARIABLES: dict[str, str] = {
     # the count of stagnated inner solves, in every dataset
     "inner_solve_stagnations": "issue 18",
-    # the source's readings (docs/model.md, "Set-up readings"): plates (set-ups 4, 6)
+    # the source's readings (docs/model.md, "The source's readings"): set-ups 4, 6
     **{name: "issue 19" for name in (
         "seed_force", "seed_force_per_length", "plate_force_seed",
         "plate_force_seed_per_length", "plate_travel", "retraction_plate_force_seed",
