@@ -23,7 +23,10 @@ Solvers (``spectralcell.solvers.PreconditionedCG`` on a model of the grid):
     ``implicit-pcg`` with ``discretisation = "fourier"``);
 ``rotated-green-jacobi``
     the rotated discretisation with the Green–Jacobi preconditioner
-    (``discretisation = "rotated"``).
+    (``discretisation = "rotated"``, the library's choice for phase fields);
+``rotated-reference``
+    the rotated discretisation preconditioned with its own constant
+    reference (``PreconditionedCG.preconditioner = "reference"``).
 
 Fields: ``iterations``, ``ffts_counted`` (the engine's count),
 ``fft_equivalents`` (wall time of the solve ÷ one real FFT of the grid,
@@ -50,7 +53,7 @@ from spectralcell.grid import Grid  # noqa: E402
 from spectralcell.model import Mechanics, Model  # noqa: E402
 from spectralcell.solvers import PreconditionedCG  # noqa: E402
 
-SOLVERS = ("rotated-green-jacobi", "fourier-cg", "fourier-cg-jacobi")
+SOLVERS = ("rotated-green-jacobi", "rotated-reference", "fourier-cg", "fourier-cg-jacobi")
 
 
 def moduli(grid, contrast, offset):
@@ -103,7 +106,7 @@ def main(argv=None):
     parser.add_argument("--max-iterations", type=int, default=20000)
     args = parser.parse_args(argv)
 
-    rotated = args.solver == "rotated-green-jacobi"
+    rotated = args.solver.startswith("rotated")
     grid = Grid((args.grid, args.grid), (1.0, 1.0))
     cell = params.Cell(cytoplasm=params.Material(1.0, 0.3),
                        nucleus=params.Material(args.contrast, 0.3), active_stress=0.0)
@@ -119,6 +122,8 @@ def main(argv=None):
     mass = 1e-10 * units.lame_coefficients(1.0, 0.3, "plane-strain")[1] / grid.dx ** 2
     solver = PreconditionedCG()
     solver.additive = args.solver == "fourier-cg-jacobi"
+    if args.solver == "rotated-reference":
+        solver.preconditioner = "reference"
     import dataclasses
     solver.solve(model, mechanics, rhs, mass,  # compiles the kernels, plans the FFTs
                  dataclasses.replace(numerics, cg_max_iterations=2))

@@ -139,17 +139,20 @@ class Stage:
     changes : tuple of ModelChange
         Made when the stage begins.
     quasi_static : bool
-        With ``until_equilibrium``: the stage asks only for its equilibrium
-        (not for the path to it), so ``Numerics.equilibrium_method =
-        "static"`` may reach it by static solves; False for a relaxation
-        whose course is the result.
+        With ``until_equilibrium``: static steps reach the equilibrium the
+        time steps reach (checked for this stage), so ``Numerics.
+        equilibrium_method = "static"`` may use them. False (the default)
+        where the course is the result (a relaxation) or where the
+        equilibrium depends on the path to it (a large, non-proportional
+        change of shape; a contact): docs/model.md, "Quasi-static stages as
+        statics".
     """
 
     name: str
     duration: float
     until_equilibrium: bool = True
     changes: tuple = ()
-    quasi_static: bool = True
+    quasi_static: bool = False
 
     def __post_init__(self):
         check_number(f"duration of stage {self.name!r}", self.duration, "s", 0.0, None,

@@ -102,10 +102,18 @@ class Run:
         """The run of a :class:`~spectralcell.setups.spec.SetupSpec` at resolved parameters."""
         parts = spec.build(p)
         until = spec.until_equilibrium(p)
-        return cls(spec.name, p, parts.model, parts.stepper, parts.state, spec.end_time(parts),
-                   until, spec.postprocess, spec.title(p), parts.diagnostics,
-                   stages=parts.stages, facts=parts.facts, spec=spec,
-                   stage_long_name=spec.stage_long_name)
+        run = cls(spec.name, p, parts.model, parts.stepper, parts.state, spec.end_time(parts),
+                  until, spec.postprocess, spec.title(p), parts.diagnostics,
+                  stages=parts.stages, facts=parts.facts, spec=spec,
+                  stage_long_name=spec.stage_long_name)
+        if (parts.stepper.numerics.equilibrium_method == "static"
+                and not any(s.until_equilibrium and s.quasi_static for s in run.stage_list())):
+            raise ValueError(
+                f"equilibrium_method = 'static' is not available for set-up {spec.name!r}: "
+                "static steps reach another equilibrium than time steps where the shape "
+                "changes much or a contact acts (docs/model.md, 'Quasi-static stages as "
+                "statics'); use equilibrium_method = 'march'")
+        return run
 
     @property
     def diagnostic_units(self) -> dict:
@@ -144,7 +152,8 @@ class Run:
 
         if self.stages:
             return tuple(self.stages)
-        return (Stage("run", self.t_end, self.until_equilibrium),)
+        static = self.spec is not None and self.spec.static_equilibrium
+        return (Stage("run", self.t_end, self.until_equilibrium, quasi_static=static),)
 
     def recorded_diagnostics(self) -> Diagnostics:
         """The set-up's diagnostics and, for a staged run, the stage index."""

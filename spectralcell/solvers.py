@@ -291,6 +291,38 @@ class GreenJacobiSystem:
         return self.ap
 
 
+class RotatedReferenceSystem(GreenJacobiSystem):
+    """The rotated stencil preconditioned with the inverse of its own
+    constant-coefficient reference, m + K_ref + Dᴴ C_ref D (Willot 2015's
+    scheme as a preconditioner): the better choice for sharp, piecewise
+    constant moduli, where the diagonal scaling of Green–Jacobi mixes the
+    two sides of a jump (``PreconditionedCG.preconditioner =
+    "reference"``; benchmarks/static_solve.py races both)."""
+
+    def __init__(self, model, mechanics, mass, factor):
+        grid, fft = model.grid, model.fft
+        self.model, self.fft, self.mechanics, self.mass = model, fft, mechanics, mass
+        lam, mu, k_ref = model.reference_moduli(mechanics, factor)
+        a_xx, a_yy, a_xy = staggered.reference_symbol(grid, lam, mu)
+        # a floor on the mass keeps the k = 0 and checkerboard modes finite
+        floor = mass + k_ref + 1e-12 * (lam + 2 * mu) / min(grid.dx, grid.dy) ** 2
+        a_xx, a_yy = a_xx + floor, a_yy + floor
+        determinant = a_xx * a_yy - np.abs(a_xy) ** 2
+        scale = fft.inverse_scale
+        self.green = (np.ascontiguousarray(scale * a_yy / determinant),
+                      np.ascontiguousarray(scale * a_xx / determinant),
+                      np.ascontiguousarray(-scale * a_xy / determinant))
+        self.ap = fft.empty_real((2,))
+        self.scratch = fft.empty_real((2,))
+
+    def precondition(self, r):
+        """z = P⁻¹ r; returns (z, r·z)."""
+        z_hat = self.fft.forward(r)
+        staggered.apply_block_inverse(z_hat, *self.green)
+        z = self.fft.inverse(z_hat, overwrite_input=True, normalise=False)
+        return z, _dot(r, z)
+
+
 def _unit_green(model):
     """The unit Green operator of :class:`GreenJacobiSystem` for ``model``,
     computed once per model and kept on it."""
@@ -414,6 +446,10 @@ class PreconditionedCG(MechanicsSolver):
     #: fraction of the stiffest moduli taken as the Fourier reference (CG is
     #: stable with any; a softer reference suits the soft cytoplasm better)
     reference_factor = 0.05
+    #: the preconditioner of the rotated discretisation: "green-jacobi"
+    #: (smooth phase-field moduli, soft and empty regions) or "reference"
+    #: (sharp piecewise-constant moduli)
+    preconditioner = "green-jacobi"
 
     def _solve(self, model, mechanics, residual, mass, numerics, floor, guess, base_hat):
         norm0 = math.sqrt(_dot(residual, residual))
@@ -421,7 +457,9 @@ class PreconditionedCG(MechanicsSolver):
             return SolveResult(np.zeros_like(residual), None, 0, norm0, True)
         target = max(numerics.cg_tolerance * norm0, floor)
         if mechanics.corner is not None:
-            system = GreenJacobiSystem(model, mechanics, mass)
+            system = (GreenJacobiSystem(model, mechanics, mass)
+                      if self.preconditioner == "green-jacobi" else
+                      RotatedReferenceSystem(model, mechanics, mass, self.reference_factor))
             return self._real_conjugate_gradients(system, residual, numerics, guess, target,
                                                   norm0)
         reference = model.reference_moduli(mechanics, self.reference_factor)

@@ -27,7 +27,15 @@ It converges like a fixed point whose rate is the change of the forces
 with the interface's position times the displacement (a few per cent):
 a handful of static solves. The path agrees with the time-marched one
 where the displacement grows in proportion, u(x, t) = a(t) U(x): both move
-the phase fields along the flow of U for unit "time". The time axis of a
+the phase fields along the flow of U for unit "time". That premise is what limits the method: the equilibrium of
+curvature-compensated phase fields depends on the path to it, and where
+the shape changes much and not in proportion, or a contact acts, static
+steps reach another equilibrium or none (measured at 128²–160²: the
+invaginated arcs of the adhesion pattern 4–10 % shallower; plates in plane
+strain diverge, the frozen contact force having no stiffness). So only
+stages marked :attr:`Stage.quasi_static <spectralcell.protocols.Stage>`
+(set-ups with ``SetupSpec.static_equilibrium``: the adhered disk) allow
+it, and the run refuses it elsewhere. The time axis of a
 static stage counts the pseudo-time of the phase fields' relaxation
 applied during the transport (n Δt per static step, Δt = ``Numerics.dt``);
 docs/model.md, "Quasi-static stages as statics".

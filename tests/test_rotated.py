@@ -178,3 +178,45 @@ def test_static_needs_an_inner_solve_and_rotated_is_plane_only():
                                equilibrium_method="static").execute(progress=False)
     with pytest.raises(ValueError, match="discretisation = 'rotated'"):
         sc.setups.plate_compression(grid=64, discretisation="rotated")
+
+
+def test_interrupted_static_run_resumes_exactly(tmp_path, monkeypatch):
+    """Ctrl-C during the static steps, then resume: the same numbers as
+    the uninterrupted run (the static steps depend on the state only)."""
+    from spectralcell import integration
+    from spectralcell.streaming import Schedule
+
+    settings = dict(grid=96, discretisation="rotated", equilibrium_method="static",
+                    equilibrium_tolerance=1e-4, fft_backend="scipy")
+    schedules = dict(checkpoints=Schedule(steps=1), snapshots=Schedule(steps=2))
+    reference = sc.setups.adhered_disk(**settings).execute(progress=False,
+                                                           out=tmp_path / "ref.nc", **schedules)
+    original, calls = integration.static_step, {"n": 0}
+
+    def interrupted(*args, **kwargs):
+        calls["n"] += 1
+        if calls["n"] == 4:
+            raise KeyboardInterrupt
+        return original(*args, **kwargs)
+
+    monkeypatch.setattr(integration, "static_step", interrupted)
+    out = tmp_path / "interrupted.nc"
+    with pytest.raises(KeyboardInterrupt):
+        sc.setups.adhered_disk(**settings).execute(progress=False, out=out, **schedules)
+    monkeypatch.setattr(integration, "static_step", original)
+    resumed = sc.setups.resume(out, progress=False)
+    assert int(reference.steps) > 4
+    for name in reference.variables:
+        if name != "wall_time":
+            assert np.array_equal(reference[name].values, resumed[name].values,
+                                  equal_nan=True), name
+
+
+@pytest.mark.parametrize("name, settings", [
+    ("adhesion-pattern", {}),  # free arcs: another equilibrium (invagination 4-10 % off)
+    ("plate-compression", {"geometry": "plane-strain"}),  # a contact: no convergence
+])
+def test_static_steps_are_refused_where_they_reach_another_equilibrium(name, settings):
+    with pytest.raises(ValueError, match="equilibrium_method = 'static' is not available"):
+        sc.setups.get(name)(grid=160, discretisation="rotated", equilibrium_method="static",
+                            **settings)

@@ -123,9 +123,7 @@ def _stages(parts):
                    "adhesion_edge_width": description["adhesion_edge_width"]}
     removal = ReplaceAdhesion(field, description)
     return (Stage("contraction", p["contraction_duration"]),
-            # the relaxation's course is the result (the Kelvin–Voigt fit): marched
-            Stage("relaxation", p["relaxation_duration"], changes=(removal,),
-                  quasi_static=False))
+            Stage("relaxation", p["relaxation_duration"], changes=(removal,)))
 
 
 def _diagnostics(parts) -> Diagnostics:

@@ -352,6 +352,10 @@ class SetupSpec:
     quick_settings : dict
         Parameters of a quick look besides its grid (``--quick``), e.g.
         looser tolerances where the reference ones cost most of the time.
+    static_equilibrium : bool
+        Without stages: static steps reach the equilibrium of time steps
+        (``equilibrium_method = "static"`` is available; checked in
+        tests/test_rotated.py).
 
     Notes
     -----
@@ -378,6 +382,7 @@ class SetupSpec:
     part_parameters: Callable = dict
     figure: Callable | None = None
     quick_settings: dict = field(default_factory=dict)
+    static_equilibrium: bool = False
 
     def __post_init__(self):
         for parameter in common_parameters():
