@@ -34,7 +34,17 @@ FAILURE = dict(grid=64, domain_size=28.0, hexagon_edge=8.0, nucleus_radius=3.0,
 
 @pytest.fixture(scope="module")
 def plane_run():
-    run = sc.setups.plate_compression(**PLATES, geometry="plane-strain")
+    """Spectral derivatives (the seed's), which the numpy recomputation uses."""
+    run = sc.setups.plate_compression(**PLATES, geometry="plane-strain",
+                                      discretisation="fourier")
+    return run, run.execute(progress=False)
+
+
+@pytest.fixture(scope="module")
+def rotated_run():
+    """The rotated discretisation: F_seed takes the model's own ∇·Σ."""
+    run = sc.setups.plate_compression(**PLATES, geometry="plane-strain",
+                                      discretisation="rotated")
     return run, run.execute(progress=False)
 
 
@@ -147,12 +157,13 @@ def test_seed_force_recomputed_from_the_saved_fields(plane_run):
     assert float(ds.plate_force_seed[-1]) == float(ds.seed_force[-1])
 
 
-@pytest.mark.parametrize("which", ["plane_run", "axial_run"])
+@pytest.mark.parametrize("which", ["plane_run", "axial_run", "rotated_run"])
 def test_seed_force_at_equilibrium_is_the_weighted_holding_force(which, request):
     """In mechanical equilibrium ∇·Σ = −F_tot, so F_seed = ∫ρ|F_tot| dV with
     F_tot = F_excl − γ(1 − h(ρ))u, computed from the force terms alone (no
     stress): 0.16 % (plane strain) and 0.25 % (axial symmetry) apart at the
-    equilibrium tolerance 10⁻³. F_seed counts both plates but weights the
+    equilibrium tolerance 10⁻³, with either discretisation of ∇·Σ (the
+    model's own, spectral or rotated). F_seed counts both plates but weights the
     force by ρ, which is small where the diffuse contact acts: it stays
     below the one plate's reaction force."""
     run, ds = request.getfixturevalue(which)
