@@ -16,8 +16,8 @@ import types
 
 import numpy as np
 
-from . import operators
-from .model import Mechanics, interpolation, interpolation_derivative
+from . import operators, staggered
+from .model import Mechanics, interpolation, interpolation_derivative, shifted_outward
 
 
 def moduli(model, rho, psi):
@@ -115,18 +115,37 @@ def suppression_energy(model, rho, displacement, volume_weight=None) -> float:
     weight = (model.geometry.volume_weight(model.grid) if volume_weight is None
               else volume_weight)
     u2 = displacement[0] ** 2 + displacement[1] ** 2
+    if model.cell.interface_model == "second-order":
+        rho = shifted_outward(rho)
     return 0.5 * model.cell.suppression * float(np.sum((1.0 - interpolation(rho)) * u2 *
                                                        weight))
+
+
+def _rotated(model) -> bool:
+    return getattr(model, "discretisation", "fourier") == "rotated"
+
+
+def _at_corners(field):
+    """The 4-point average of a grid field: its value at the cell corners."""
+    out = np.empty_like(field)
+    staggered.corner_average(np.ascontiguousarray(field, dtype=float), out)
+    return out
 
 
 def strain_energy_densities(model, displacement):
     """The energy densities W_C(ε), W_N(ε) of the cytoplasm's and the
     nucleus' moduli at the strain of ``displacement`` (µm, ``(2, ny, nx)``),
     everywhere: W = μ ε:ε + ½λ (tr ε)² (see :func:`strain_energy_density`;
-    five FFTs)."""
+    five FFTs). With the rotated discretisation, at the cell corners from
+    the corner strain (no FFT), so that the energy is the one its
+    dynamics dissipates (docs/model.md, "The rotated discretisation")."""
     displacement = np.ascontiguousarray(displacement, dtype=float)
     geometry, grid = model.geometry, model.grid
-    strain = geometry.strain(model.fft, grid, model.fft.forward(displacement))
+    if _rotated(model):
+        strain = np.empty((3,) + grid.shape)
+        staggered.corner_strain(displacement, grid.dx, grid.dy, strain)
+    else:
+        strain = geometry.strain(model.fft, grid, model.fft.forward(displacement))
     trace, squares = geometry.strain_invariants(strain, displacement, grid)
     return tuple(mu * squares + 0.5 * lam * trace ** 2
                  for lam, mu in (model.lame_cytoplasm, model.lame_nucleus))
@@ -143,10 +162,30 @@ def strain_energy_density(model, rho, psi, displacement, strain_energies=None):
     so does W. Five FFTs (none with ``strain_energies``, the W_C, W_N of
     :func:`strain_energy_densities`).
     """
+    if _rotated(model):  # the corners' energy, with the corners' moduli
+        rho, psi = _at_corners(rho), _at_corners(psi)
+    if model.cell.interface_model != "seed":
+        # moduli that are not a mixture of the two compartments' by h
+        return _energy_of_moduli(model, rho, psi, displacement)
     w_c, w_n = (strain_energy_densities(model, displacement) if strain_energies is None
                 else strain_energies)
     h_rho, h_psi = interpolation(rho), interpolation(psi)
     return (h_rho - h_psi) * w_c + h_psi * w_n
+
+
+def _energy_of_moduli(model, rho, psi, displacement):
+    """μ ε:ε + ½λ(tr ε)² with the model's moduli of ρ, ψ (at the corners
+    with the rotated discretisation: ρ, ψ given there)."""
+    _, _, mu, lam, _, _ = model.coefficients(rho, psi)
+    geometry, grid = model.geometry, model.grid
+    displacement = np.ascontiguousarray(displacement, dtype=float)
+    if _rotated(model):
+        strain = np.empty((3,) + grid.shape)
+        staggered.corner_strain(displacement, grid.dx, grid.dy, strain)
+    else:
+        strain = geometry.strain(model.fft, grid, model.fft.forward(displacement))
+    trace, squares = geometry.strain_invariants(strain, displacement, grid)
+    return mu * squares + 0.5 * lam * trace ** 2
 
 
 def interface_power(model, rho, psi, displacement, velocity, hats=None,
@@ -174,6 +213,10 @@ def interface_power(model, rho, psi, displacement, velocity, hats=None,
     ``strain_energies`` (W_C, W_N of :func:`strain_energy_densities`) save
     2 and 5 of them.
     """
+    if model.cell.interface_model != "seed":
+        raise NotImplementedError(
+            f"the interfaces' power of interface_model = {model.cell.interface_model!r} is not "
+            "implemented (its stored energy is not the seed's mixture of W_C and W_N)")
     rho = np.ascontiguousarray(rho, dtype=float)
     psi = np.ascontiguousarray(psi, dtype=float)
     w_c, w_n = (strain_energy_densities(model, displacement) if strain_energies is None
@@ -183,8 +226,17 @@ def interface_power(model, rho, psi, displacement, velocity, hats=None,
     rate_psi = _phase_rate(model, psi, fields.grad_psi, fields.hessian_psi, velocity)
     u2 = displacement[0] ** 2 + displacement[1] ** 2
     gamma = model.cell.suppression
-    density = (interpolation_derivative(rho) * rate_rho * (w_c - 0.5 * gamma * u2)
-               + interpolation_derivative(psi) * rate_psi * (w_n - w_c))
+    if _rotated(model):
+        # the springs are the points', the corner energy depends on the
+        # corners' averaged phase fields
+        springs = -interpolation_derivative(rho) * rate_rho * 0.5 * gamma * u2
+        rho, psi = _at_corners(rho), _at_corners(psi)
+        rate_rho, rate_psi = _at_corners(rate_rho), _at_corners(rate_psi)
+        density = springs + (interpolation_derivative(rho) * rate_rho * w_c
+                             + interpolation_derivative(psi) * rate_psi * (w_n - w_c))
+    else:
+        density = (interpolation_derivative(rho) * rate_rho * (w_c - 0.5 * gamma * u2)
+                   + interpolation_derivative(psi) * rate_psi * (w_n - w_c))
     return model.geometry.integrate(density, model.grid)
 
 

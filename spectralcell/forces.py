@@ -82,8 +82,17 @@ class ForceTerm:
         return f"{type(self).__name__}({args})"
 
 
+def _weight(fields, name):
+    """The interface model's weight ``name`` of ``fields``
+    (:class:`~spectralcell.model.Fields` give h(ρ) for the seed model; other
+    field objects their ``h_rho``)."""
+    return getattr(fields, name) if hasattr(fields, name) else fields.h_rho
+
+
 class ElasticFoundation(ForceTerm):
-    """Adhesion to the substrate, F_Y = −Y(x) h(ρ) u.
+    """Adhesion to the substrate, F_Y = −Y(x) h(ρ) u (the weight a(ρ) instead
+    of h(ρ) with the ``"second-order"`` interface model,
+    :func:`spectralcell.model.adhesion_interpolation`).
 
     Parameters
     ----------
@@ -107,13 +116,14 @@ class ElasticFoundation(ForceTerm):
         self.description = dict(description or {})
 
     def stiffness(self, fields):
-        return self.adhesion * fields.h_rho
+        return self.adhesion * _weight(fields, "adhesion_weight")
 
     def add_stiffness(self, fields, out):
+        weight = _weight(fields, "adhesion_weight")
         if np.ndim(self.adhesion) == 0:
-            kernels.add_multiple(out, self.adhesion, fields.h_rho)
+            kernels.add_multiple(out, self.adhesion, weight)
         else:
-            kernels.add_product(out, self.adhesion, fields.h_rho)
+            kernels.add_product(out, self.adhesion, weight)
 
     @property
     def maximum(self) -> float:
@@ -126,7 +136,9 @@ class ElasticFoundation(ForceTerm):
 
 
 class Suppression(ForceTerm):
-    """Suppression of spurious displacement outside the cell, −γ(1 − h(ρ)) u.
+    """Suppression of spurious displacement outside the cell, −γ(1 − h(ρ)) u
+    (−γ(1 − h(ρ̃)) u with the ``"second-order"`` interface model: the spring
+    moved 4w outside the edge, :func:`spectralcell.model.shifted_outward`).
 
     Parameters
     ----------
@@ -142,12 +154,12 @@ class Suppression(ForceTerm):
         self.suppression = check_number("suppression", suppression, "nN/µm³", 0.0)
 
     def stiffness(self, fields):
-        out = np.subtract(1.0, fields.h_rho)
+        out = np.subtract(1.0, _weight(fields, "suppression_h"))
         out *= self.suppression
         return out
 
     def add_stiffness(self, fields, out):
-        kernels.add_complement(out, self.suppression, fields.h_rho)
+        kernels.add_complement(out, self.suppression, _weight(fields, "suppression_h"))
 
     @property
     def maximum(self) -> float:

@@ -86,6 +86,37 @@ def mechanics_coefficients(rho, psi, lam_c, mu_c, lam_n, mu_n, contraction, acti
 
 
 @_jit
+def _harmonic(weight, a, b):
+    """[(1 − w)/a + w/b]⁻¹, the harmonic interpolation of two moduli
+    (0 where one of them is 0, except at its own end w = 0 or 1)."""
+    if a <= 0.0 or b <= 0.0:
+        return (1.0 - weight) * a if weight <= 0.0 else (b if weight >= 1.0 else 0.0)
+    return 1.0 / ((1.0 - weight) / a + weight / b)
+
+
+@_jit
+def mechanics_coefficients_harmonic(rho, psi, lam_c, mu_c, lam_n, mu_n, contraction,
+                                    active_scale, h_rho, h_psi, mu, lam, active, stiffness):
+    """As :func:`mechanics_coefficients` for the ``"second-order"``
+    interface model: μ = h(ρ) [(1 − h(ψ))/μ_C + h(ψ)/μ_N]⁻¹ (same for λ),
+    the compliances interpolated across the nucleus' interface; s and the
+    rest unchanged (docs/model.md, "The second-order interface model")."""
+    ny, nx = rho.shape
+    for j in range(ny):
+        for i in range(nx):
+            r = rho[j, i]
+            p = psi[j, i]
+            hr = r * r * (3.0 - 2.0 * r)
+            hp = p * p * (3.0 - 2.0 * p)
+            h_rho[j, i] = hr
+            h_psi[j, i] = hp
+            mu[j, i] = hr * _harmonic(hp, mu_c, mu_n)
+            lam[j, i] = hr * _harmonic(hp, lam_c, lam_n)
+            active[j, i] = (hr - contraction * hp) * active_scale
+            stiffness[j, i] = 0.0
+
+
+@_jit
 def strain_hat(u_hat, component, kxd, kyd, scale, out):
     """One strain component × ``scale``: ε̂_xx = i kx û_x (0), ε̂_yy = i ky û_y
     (1), ε̂_xy = ½ i (ky û_x + kx û_y) (2)."""

@@ -54,6 +54,29 @@ def interpolation_derivative(phi):
     return 6.0 * phi * (1.0 - phi)
 
 
+def adhesion_interpolation(rho):
+    """a(ρ) = h(ρ) + A ρ³(1 − ρ)²(ρ − 3/5), A = 47.613: the adhesion weight
+    of the ``"second-order"`` interface model. Across the tanh profile its
+    first moment is the sharp edge's and the w² term of the adhered disk's
+    edge displacement cancels (docs/model.md, "The second-order interface
+    model"); 0 ≤ a ≤ 1.105 on [0, 1]."""
+    return interpolation(rho) + ADHESION_CORRECTION * rho ** 3 * (1.0 - rho) ** 2 * (rho - 0.6)
+
+
+#: A of :func:`adhesion_interpolation`
+ADHESION_CORRECTION = 47.613
+
+
+def shifted_outward(rho, widths: float = 4.0):
+    """ρ̃ = ρ e^{2n}/(ρ e^{2n} + 1 − ρ), n = ``widths``: for the profile
+    ½[1 + tanh(s/w)] exactly the profile moved n·w outward (ρ̃(s) =
+    ρ(s + n w)); ρ is clipped to [0, 1] first. The suppression spring of
+    the ``"second-order"`` interface model acts where h(ρ̃) < 1."""
+    rho = np.clip(rho, 0.0, 1.0)
+    factor = np.exp(2.0 * widths)
+    return rho * factor / (rho * factor + 1.0 - rho)
+
+
 def double_well_derivative(phi):
     """g'(φ) = 2φ(1 − φ)(1 − 2φ) of g(φ) = φ²(1 − φ)²."""
     return 2.0 * phi * (1.0 - phi) * (1.0 - 2.0 * phi)
@@ -81,6 +104,20 @@ class Fields:
     _h_psi: np.ndarray = None
     geometry: Geometry | None = None
     grid: Grid | None = None
+    #: the adhesion's weight where the interface model has its own (else h(ρ))
+    _adhesion_weight: np.ndarray = None
+    #: the h in the suppression's 1 − h where the interface model has its own
+    _suppression_h: np.ndarray = None
+
+    @property
+    def adhesion_weight(self):
+        """The weight of the adhesion Y: h(ρ), or the interface model's."""
+        return self.h_rho if self._adhesion_weight is None else self._adhesion_weight
+
+    @property
+    def suppression_h(self):
+        """h of the suppression spring γ(1 − h): h(ρ), or the interface model's."""
+        return self.h_rho if self._suppression_h is None else self._suppression_h
 
     @property
     def h_rho(self):
@@ -172,7 +209,10 @@ class Model:
         if not any(isinstance(term, Suppression) for term in self.forces):
             self.forces.append(Suppression(cell.suppression))
         self.fft = grid.fft_engine(numerics.fft_backend, numerics.fft_threads)
+        #: the discretisation of the mechanics ("auto" resolved)
         self.discretisation = numerics.discretisation
+        if self.discretisation == "auto":
+            self.discretisation = "fourier" if geometry.axisymmetric else "rotated"
         if self.discretisation == "rotated" and geometry.axisymmetric:
             raise ValueError("discretisation = 'rotated' is not available in the axisymmetric "
                              "geometry yet; use discretisation = 'fourier'")
@@ -258,16 +298,21 @@ class Model:
         shape = self.grid.shape
         (lam_c, mu_c), (lam_n, mu_n) = self.lame_cytoplasm, self.lame_nucleus
         h_rho, h_psi, mu, lam, active, stiffness = (np.empty(shape) for _ in range(6))
-        kernels.mechanics_coefficients(np.ascontiguousarray(rho), np.ascontiguousarray(psi),
-                                       lam_c, mu_c, lam_n, mu_n, self.cell.nucleus_contraction,
-                                       self.active_stress_scale, h_rho, h_psi, mu, lam, active,
-                                       stiffness)
+        kernel = (kernels.mechanics_coefficients_harmonic
+                  if self.cell.interface_model == "second-order"
+                  else kernels.mechanics_coefficients)
+        kernel(np.ascontiguousarray(rho), np.ascontiguousarray(psi), lam_c, mu_c, lam_n, mu_n,
+               self.cell.nucleus_contraction, self.active_stress_scale, h_rho, h_psi, mu, lam,
+               active, stiffness)
         return h_rho, h_psi, mu, lam, active, stiffness
 
     def mechanics(self, fields: Fields) -> Mechanics:
         """Coefficient fields of the mechanics for the current phase fields."""
         h_rho, h_psi, mu, lam, active, stiffness = self.coefficients(fields.rho, fields.psi)
         fields.h_rho, fields.h_psi = h_rho, h_psi
+        if self.cell.interface_model == "second-order":
+            fields._adhesion_weight = adhesion_interpolation(fields.rho)
+            fields._suppression_h = interpolation(shifted_outward(fields.rho))
         explicit = None
         for term in self.forces:
             term.add_stiffness(fields, stiffness)

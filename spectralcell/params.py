@@ -175,6 +175,11 @@ INTERFACE_MODELS = {
     "seed": "the diffuse-interface formulation of docs/model.md (moduli, active stress, "
             "springs and surface forces weighted by h(ρ) across the interface; first "
             "order in the interface width w)",
+    "second-order": "the nucleus' moduli interpolated as compliances, the adhesion "
+                    "weighted by a(ρ) (first moment of the sharp edge), the suppression "
+                    "spring moved 4w outside the edge: second order in w for the adhered "
+                    "disk (docs/model.md, 'The second-order interface model'; the adhered "
+                    "disk only so far)",
 }
 
 
@@ -204,8 +209,10 @@ class Cell(_Parameters):
         ϵ in f(q) = sqrt(1 + ϵ|∇q|²), µm², >= 0.
     interface_model : str
         The formulation of the diffuse interface, one of
-        :data:`INTERFACE_MODELS`: ``"seed"`` (the default, and for now the
-        only one), the formulation of docs/model.md ("The interface model").
+        :data:`INTERFACE_MODELS`: ``"seed"`` (the default), the formulation
+        of docs/model.md ("The interface model"); ``"second-order"``, its
+        second-order variant for the adhered disk ("The second-order
+        interface model").
     """
 
     cytoplasm: Material = field(default_factory=Material, metadata={"dataclass": Material})
@@ -246,9 +253,9 @@ class Cell(_Parameters):
 
 SCHEMES = ("semi-implicit", "implicit-pcg")
 #: the mechanics discretisations (Numerics.discretisation)
-DISCRETISATIONS = ("fourier", "rotated")
+DISCRETISATIONS = ("auto", "fourier", "rotated")
 #: how quasi-static stages reach equilibrium (Numerics.equilibrium_method)
-EQUILIBRIUM_METHODS = ("march", "static")
+EQUILIBRIUM_METHODS = ("auto", "march", "static")
 
 
 @dataclass(frozen=True)
@@ -285,19 +292,24 @@ class Numerics(_Parameters):
         Relative residual of the inner CG solve (``implicit-pcg``).
     cg_max_iterations : int
         Iteration cap of the inner solve.
-    discretisation : {"fourier", "rotated"}
+    discretisation : {"auto", "fourier", "rotated"}
         The mechanics' derivatives: ``"fourier"``, spectral (the seed
-        formulation); ``"rotated"``, rotated staggered differences as Fourier
-        multipliers (Willot 2015), strain and moduli at the cell corners,
-        conditioned for soft and empty regions (docs/model.md, "The rotated
-        discretisation").
-    equilibrium_method : {"march", "static"}
+        formulation); ``"rotated"``, rotated staggered differences (Willot
+        2015), strain and moduli at the cell corners, well conditioned in
+        soft and empty regions, with Green–Jacobi preconditioned CG
+        (docs/model.md, "The rotated discretisation"); ``"auto"``: rotated
+        in the plane geometries, fourier in axial symmetry (where the
+        rotated one is not available yet).
+    equilibrium_method : {"auto", "march", "static"}
         How a quasi-static stage (one that asks only for its equilibrium)
         reaches it: ``"march"``, time steps until the residual is below
         ``equilibrium_tolerance``; ``"static"``, static solves of the
         mechanics for the frozen phase fields, each followed by the phase
         fields' transport with the displacement increment
-        (:mod:`spectralcell.statics`; an inner-solve scheme only).
+        (:mod:`spectralcell.statics`; an inner-solve scheme only, and only
+        where static steps reach the marched equilibrium: stages marked
+        ``Stage.quasi_static``, the adhered disk); ``"auto"``: static where
+        allowed (with an inner-solve scheme), time steps elsewhere.
     fft_backend : {"auto", "pyfftw", "scipy"}
     fft_threads : int
     """
@@ -325,11 +337,13 @@ class Numerics(_Parameters):
     cg_max_iterations: int = _param(1000, "1", 1, None, integer=True,
                                     doc="iteration cap of the inner solve")
     discretisation: str = _choice("fourier", DISCRETISATIONS,
-                                  doc="mechanics derivatives: fourier (spectral) or rotated "
-                                      "(staggered differences, robust in soft regions)")
+                                  doc="mechanics derivatives: fourier (spectral), rotated "
+                                      "(staggered differences, robust in soft regions) or "
+                                      "auto (rotated in the plane, fourier in axial symmetry)")
     equilibrium_method: str = _choice("march", EQUILIBRIUM_METHODS,
-                                      doc="quasi-static stages: march (time steps) or static "
-                                          "(static solves and transport)")
+                                      doc="quasi-static stages: march (time steps), static "
+                                          "(static solves and transport) or auto (static "
+                                          "where it reaches the marched equilibrium)")
     fft_backend: str = _choice("auto", ("auto", "pyfftw", "scipy"), doc="FFT library")
     fft_threads: int = _param(1, "1", 1, 256, integer=True, doc="threads per FFT")
 

@@ -100,6 +100,12 @@ class Run:
     @classmethod
     def from_spec(cls, spec, p: dict) -> "Run":
         """The run of a :class:`~spectralcell.setups.spec.SetupSpec` at resolved parameters."""
+        model_name = p.get("interface_model", "seed")
+        if model_name not in spec.interface_models:
+            raise ValueError(
+                f"interface_model = {model_name!r} is not available for set-up {spec.name!r} "
+                f"yet (its contact, energy or surface terms are the seed's); available: "
+                f"{list(spec.interface_models)}")
         parts = spec.build(p)
         until = spec.until_equilibrium(p)
         run = cls(spec.name, p, parts.model, parts.stepper, parts.state, spec.end_time(parts),
@@ -387,8 +393,9 @@ def _integrate_stages(run: Run, progress, output, history, first: int):
         if index == len(stages) - 1 and (not run.stages or run.extension is not None):
             end = run.t_end
             until = until and (run.extension is None or run.extension["equilibrium"])
-        static = (until and current.quasi_static
-                  and run.stepper.numerics.equilibrium_method == "static")
+        method = run.stepper.numerics.equilibrium_method
+        static = until and current.quasi_static and (
+            method == "static" or (method == "auto" and run.stepper.solver.iterative))
         state, history = integrate(run.stepper, state, end, until_equilibrium=until,
                                    diagnostics=diagnostics, progress=progress,
                                    output=output, history=history,

@@ -152,12 +152,19 @@ class MechanicsSolver:
 
 @add_solver
 class ConstantReference(MechanicsSolver):
-    """A'_ref in Fourier space, no inner iteration."""
+    """A'_ref in Fourier space, no inner iteration (the spectral reference, or
+    the rotated stencil's with the rotated discretisation)."""
 
     name = "semi-implicit"
     explicit = True
 
     def _solve(self, model, mechanics, residual, mass, numerics, floor, guess, base_hat):
+        if mechanics.corner is not None:
+            # the rotated stencil's own reference (the spectral one would leave
+            # the stencil's checkerboard-like modes undamped)
+            system = RotatedReferenceSystem(model, mechanics, mass, 0.55)
+            increment, _ = system.precondition(residual)
+            return SolveResult(increment, None, 0, 0.0, True)
         lam_ref, mu_ref, k_ref = model.reference_moduli(mechanics)
         fft = model.fft
         vector_hat = fft.forward(residual)

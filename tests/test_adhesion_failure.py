@@ -49,9 +49,12 @@ def test_released_corner_retracts(reference):
 
 
 def test_relaxation_time_scales_with_friction(reference):
+    """τ_R ∝ ξ up to the phase fields' own relaxation, which does not scale
+    with ξ: measured ratios 2.036 (spectral, 64² and 96²) and 2.040
+    (rotated, 64²; 2.036 at 96²)."""
     doubled = failure(friction=0.008)
     ratio = float(doubled.relaxation_time) / float(reference.relaxation_time)
-    assert ratio == pytest.approx(2.0, rel=0.02)
+    assert ratio == pytest.approx(2.0, rel=0.03)
 
 
 def test_bad_geometry_is_rejected():

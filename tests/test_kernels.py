@@ -16,7 +16,7 @@ from spectralcell.params import Cell, Numerics
 def setting():
     grid = Grid((48, 64), (24.0, 32.0))
     cell = Cell(nucleus_contraction=0.3)
-    model = Model(grid, cell, PlaneStress(), [ElasticFoundation(0.8)], Numerics())
+    model = Model(grid, cell, PlaneStress(), [ElasticFoundation(0.8)], Numerics(discretisation="fourier"))
     rng = np.random.default_rng(3)
     rho = shapes.disk(grid, 7.0, 0.8) + 0.01 * rng.standard_normal(grid.shape)
     psi = shapes.disk(grid, 3.0, 0.8)
@@ -179,7 +179,7 @@ def test_stiffness_terms_add_in_place(setting):
             return 0.3 * fields.h_psi
 
     other = Model(grid, model.cell, PlaneStress(), [ElasticFoundation(field), Plain()],
-                  Numerics())
+                  Numerics(discretisation="fourier"))
     mechanics = other.mechanics(fields)
     h_rho, h_psi = interpolation(fields.rho), interpolation(fields.psi)
     np.testing.assert_allclose(mechanics.stiffness,

@@ -15,7 +15,7 @@ from spectralcell.units import lame_coefficients
 
 def small_model(shape=(48, 64), lengths=(24.0, 32.0), adhesion=0.8, **cell):
     grid = Grid(shape, lengths)
-    model = Model(grid, Cell(**cell), PlaneStress(), [ElasticFoundation(adhesion)], Numerics())
+    model = Model(grid, Cell(**cell), PlaneStress(), [ElasticFoundation(adhesion)], Numerics(discretisation="fourier"))
     rho = shapes.disk(grid, 7.0, 0.6)
     psi = shapes.disk(grid, 3.5, 0.6)
     return model, model.fields(rho, psi)
@@ -119,7 +119,7 @@ def test_adhesion_and_suppression_are_springs():
 
 def test_curvature_compensation_vanishes_on_a_flat_front():
     grid = Grid((32, 128), (8.0, 32.0))
-    model = Model(grid, Cell(), PlaneStress(), [], Numerics())
+    model = Model(grid, Cell(), PlaneStress(), [], Numerics(discretisation="fourier"))
     xx, _ = grid.coordinates
     rho = 0.5 * (1 + np.tanh((6.0 - np.abs(xx)) / 0.5))
     fields = model.fields(rho, rho)
@@ -130,7 +130,7 @@ def test_curvature_compensation_vanishes_on_a_flat_front():
 def test_curvature_compensation_on_a_disk_is_minus_curvature_term():
     """For a radial profile κ|∇φ| = −φ'(r)/r... i.e. n·H·n − Δφ = −φ_r / r."""
     grid = Grid.square(128, 32.0)
-    model = Model(grid, Cell(), PlaneStress(), [], Numerics())
+    model = Model(grid, Cell(), PlaneStress(), [], Numerics(discretisation="fourier"))
     radius, width = 8.0, 0.8
     rho = shapes.disk(grid, radius, width)
     fields = model.fields(rho, rho)
@@ -146,10 +146,10 @@ def test_curvature_compensation_on_a_disk_is_minus_curvature_term():
 def test_plane_strain_lame_used():
     grid = Grid.square(32, 32.0)
     cell = Cell(cytoplasm=Material(1.0, 0.3), nucleus=Material(2.0, 0.3))
-    model = Model(grid, cell, PlaneStrain(), [], Numerics())
+    model = Model(grid, cell, PlaneStrain(), [], Numerics(discretisation="fourier"))
     assert model.lame_cytoplasm == pytest.approx(lame_coefficients(1.0, 0.3, "plane-strain"))
     with pytest.raises(ValueError, match="poisson_ratio"):
-        Model(grid, Cell(), PlaneStrain(), [], Numerics())
+        Model(grid, Cell(), PlaneStrain(), [], Numerics(discretisation="fourier"))
 
 
 def test_forces_validate():
@@ -158,7 +158,7 @@ def test_forces_validate():
     with pytest.raises(ValueError, match="suppression"):
         Suppression(float("nan"))
     with pytest.raises(TypeError):
-        Model(Grid.square(32, 32.0), Cell(), PlaneStress(), ["not a force"], Numerics())
+        Model(Grid.square(32, 32.0), Cell(), PlaneStress(), ["not a force"], Numerics(discretisation="fourier"))
 
 
 def test_model_takes_wavenumbers_and_engine_from_the_grid():
@@ -168,7 +168,7 @@ def test_model_takes_wavenumbers_and_engine_from_the_grid():
     from spectralcell.geometry import Axisymmetric
 
     grid = Grid((48, 64), (24.0, 32.0))
-    numerics = Numerics(fft_backend="scipy")
+    numerics = Numerics(fft_backend="scipy", discretisation="fourier")
     material = Material(1.0, 0.3)
     cell = Cell(cytoplasm=material, nucleus=material, thickness=2.0, active_stress=1.5)
     model = Model(grid, cell, PlaneStress(), (), numerics)

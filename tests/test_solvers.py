@@ -19,7 +19,7 @@ def _problem(geometry, mass=10.0):
     """Model, mechanics of a cell with a nucleus, u = ∇Φ and r = (m + A)u."""
     cell = Cell(cytoplasm=Material(1.0, 0.3), nucleus=Material(4.0, 0.3), active_stress=0.0,
                 friction=0.004, interface_width=1.0)
-    model = Model(GRID, cell, geometry, [], Numerics())
+    model = Model(GRID, cell, geometry, [], Numerics(discretisation="fourier"))
     rho, psi = shapes.disk(GRID, 7.0, 1.0), shapes.disk(GRID, 3.0, 1.0)
     mechanics = model.mechanics(model.fields(rho, psi))
     x, y = GRID.coordinates
@@ -45,7 +45,7 @@ def _counted_solve(solver, model, *args, **kwargs):
 def test_krylov_solve_reports_its_result(geometry):
     """CG (plane) or BiCGSTAB (axial symmetry, no symmetric operator)."""
     model, mechanics, u, rhs, mass = _problem(geometry)
-    numerics = Numerics(cg_tolerance=1e-8, cg_max_iterations=800)
+    numerics = Numerics(cg_tolerance=1e-8, cg_max_iterations=800, discretisation="fourier")
     result, counted = _counted_solve(PreconditionedCG(), model, mechanics, rhs, mass, numerics)
     norm0 = np.sqrt(np.sum(rhs * rhs))
     assert result.converged and not result.stagnated
@@ -60,7 +60,7 @@ def test_krylov_solve_reports_its_result(geometry):
 @pytest.mark.parametrize("geometry", [PlaneStrain(), Axisymmetric()], ids=lambda g: g.name)
 def test_krylov_solve_stopped_early_is_not_converged(geometry):
     model, mechanics, _, rhs, mass = _problem(geometry, mass=0.04)
-    numerics = Numerics(cg_tolerance=1e-12, cg_max_iterations=4)
+    numerics = Numerics(cg_tolerance=1e-12, cg_max_iterations=4, discretisation="fourier")
     solver = PreconditionedCG()
     result, counted = _counted_solve(solver, model, mechanics, rhs, mass, numerics)
     assert not result.converged and result.iterations == 4
@@ -73,7 +73,7 @@ def test_krylov_solve_stopped_early_is_not_converged(geometry):
 def test_a_zero_right_hand_side_is_solved_without_work():
     model, mechanics, _, rhs, mass = _problem(PlaneStrain())
     result, counted = _counted_solve(PreconditionedCG(), model, mechanics, np.zeros_like(rhs),
-                                     mass, Numerics())
+                                     mass, Numerics(discretisation="fourier"))
     assert result.converged and result.iterations == 0 and result.residual_norm == 0.0
     assert result.ffts == counted == 0
     assert not result.increment.any()
@@ -84,11 +84,11 @@ def test_constant_reference_solve():
     ``base_hat`` the transform of u + δ comes with it."""
     model, mechanics, _, rhs, mass = _problem(PlaneStrain())
     solver = ConstantReference()
-    result, counted = _counted_solve(solver, model, mechanics, rhs, mass, Numerics())
+    result, counted = _counted_solve(solver, model, mechanics, rhs, mass, Numerics(discretisation="fourier"))
     assert result.converged and result.iterations == 0 and result.total_hat is None
     assert result.ffts == counted == 4
     base = np.zeros_like(rhs)
-    with_base = solver.solve(model, mechanics, rhs, mass, Numerics(),
+    with_base = solver.solve(model, mechanics, rhs, mass, Numerics(discretisation="fourier"),
                              base_hat=model.fft.forward(base))
     np.testing.assert_array_equal(with_base.increment, result.increment)
     expected = model.fft.forward(result.increment)
@@ -136,7 +136,8 @@ def test_every_dataset_counts_the_stagnated_inner_solves(monkeypatch):
         return result
 
     monkeypatch.setattr(solvers.PreconditionedCG, "_solve", flaky)
-    ds = sc.setups.adhered_disk(grid=48, t_end=0.05, fft_backend="scipy").execute(
+    ds = sc.setups.adhered_disk(grid=48, t_end=0.05, fft_backend="scipy",
+                                equilibrium_method="march").execute(
         progress=False)
     assert calls["stagnated"] > 0
     assert int(ds.inner_solve_stagnations) == calls["stagnated"]

@@ -14,8 +14,9 @@ def test_carried_spectra_match_fresh_transforms(scheme):
     """A step from a state that carries ρ̂, ψ̂, û gives what a step from the
     same real fields, transformed afresh, gives (to round-off), and the
     carried spectra are those of the real fields."""
+    # the spectral discretisation: the one whose steps carry û
     run = sc.setups.adhered_disk(grid=64, domain_size=34.0, cell_radius=8.0, interface_width=1.2, scheme=scheme,
-                                 adaptive=0, dt=1e-3)
+                                 adaptive=0, dt=1e-3, discretisation="fourier")
     stepper, state = run.stepper, run.state
     for _ in range(3):
         state, _ = stepper.step(state)
@@ -38,7 +39,7 @@ def test_carried_spectra_match_fresh_transforms(scheme):
 
 def test_replace_drops_spectra_of_changed_fields():
     run = sc.setups.adhered_disk(grid=48, domain_size=34.0, cell_radius=8.0, interface_width=1.5,
-                                 scheme="semi-implicit")
+                                 scheme="semi-implicit", discretisation="fourier")
     state, _ = run.stepper.step(run.state)
     assert state.phase_hats is not None and state.displacement_hat is not None
     moved = state.replace(displacement=np.zeros_like(state.displacement))

@@ -269,10 +269,14 @@ def test_relaxation_stopped_after_the_removal_and_resumed_gives_the_same_energie
         assert float(resumed[name]) == float(relaxation[name])
 
 
-def test_relaxation_energy_identity_holds_in_plane_strain_too():
-    """The cylinder's energies per length close the same identity (6·10⁻⁴
-    measured) with the plane volume element."""
-    ds = sc.setups.viscoelastic_compression(**{**RELAX, "geometry": "plane-strain"}).execute(
+@pytest.mark.parametrize("discretisation", ["fourier", "rotated"])
+def test_relaxation_energy_identity_holds_in_plane_strain_too(discretisation):
+    """The cylinder's energies per length close the same identity (3.9·10⁻⁴
+    measured; 4.1·10⁻⁴ with the rotated discretisation, whose energies are
+    the corner sums its dynamics dissipates: 5 % with spectral energies)
+    with the plane volume element."""
+    ds = sc.setups.viscoelastic_compression(**{**RELAX, "geometry": "plane-strain",
+                                               "discretisation": discretisation}).execute(
         progress=False)
     assert float(ds.energy_balance_error) < 2e-3
     assert float(ds.strain_energy_fit_r_squared) >= 0.99

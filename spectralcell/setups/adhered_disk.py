@@ -252,6 +252,7 @@ SPEC = SetupSpec(
     # the displacement grows about in proportion: static steps reach the
     # marched equilibrium (0.03 % at 256², tests/test_rotated.py)
     static_equilibrium=True,
+    interface_models=("seed", "second-order"),
     summary="set-up 1 of the model: adhered contracting disk with a nucleus vs the analytic "
             "Bessel solution",
     parameters=PARAMETERS, layout=_layout, cell=_cell, forces=_forces,

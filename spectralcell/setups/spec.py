@@ -356,6 +356,10 @@ class SetupSpec:
         Without stages: static steps reach the equilibrium of time steps
         (``equilibrium_method = "static"`` is available; checked in
         tests/test_rotated.py).
+    interface_models : tuple of str
+        The interface models the set-up's terms implement (``"seed"``
+        always; ``"second-order"`` where its force terms and outputs are
+        those of docs/model.md, "The second-order interface model").
 
     Notes
     -----
@@ -383,6 +387,7 @@ class SetupSpec:
     figure: Callable | None = None
     quick_settings: dict = field(default_factory=dict)
     static_equilibrium: bool = False
+    interface_models: tuple = ("seed",)
 
     def __post_init__(self):
         for parameter in common_parameters():

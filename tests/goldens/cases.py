@@ -61,6 +61,12 @@ RESUMED = ("adhered-disk", dict(grid=64, domain_size=34.0, cell_radius=8.0,
 #: measured plans may round differently on another one
 BACKEND = "scipy"
 
+#: what the goldens were computed with, where a later default may differ:
+#: the FFT library, the spectral discretisation and time steps to
+#: equilibrium (issue 18 added the rotated discretisation and static steps,
+#: and "auto" for both)
+PINNED = {"fft_backend": BACKEND, "discretisation": "fourier", "equilibrium_method": "march"}
+
 #: variables that measure the machine, not the computation
 UNCOMPARED = ("wall_time",)
 
@@ -70,7 +76,7 @@ def run_case(name: str):
     import spectralcell as sc
 
     setup, parameters = CASES[name]
-    return sc.setups.get(setup)(**parameters, fft_backend=BACKEND).execute(progress=False)
+    return sc.setups.get(setup)(**parameters, **PINNED).execute(progress=False)
 
 
 @contextlib.contextmanager
@@ -106,7 +112,7 @@ def run_resumed(folder):
     setup, parameters = RESUMED
     with _failing_checkpoint(3):
         try:
-            sc.setups.get(setup)(**parameters, fft_backend=BACKEND).execute(
+            sc.setups.get(setup)(**parameters, **PINNED).execute(
                 progress=False, out=out, checkpoints=Schedule(steps=3),
                 snapshots=Schedule(steps=4), flush=Schedule(steps=2))
         except OutputError:
