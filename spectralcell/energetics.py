@@ -139,14 +139,7 @@ def strain_energy_densities(model, displacement):
     five FFTs). With the rotated discretisation, at the cell corners from
     the corner strain (no FFT), so that the energy is the one its
     dynamics dissipates (docs/model.md, "The rotated discretisation")."""
-    displacement = np.ascontiguousarray(displacement, dtype=float)
-    geometry, grid = model.geometry, model.grid
-    if _rotated(model):
-        strain = np.empty((3,) + grid.shape)
-        staggered.corner_strain(displacement, grid.dx, grid.dy, strain)
-    else:
-        strain = geometry.strain(model.fft, grid, model.fft.forward(displacement))
-    trace, squares = geometry.strain_invariants(strain, displacement, grid)
+    trace, squares = _strain_invariants(model, displacement)
     return tuple(mu * squares + 0.5 * lam * trace ** 2
                  for lam, mu in (model.lame_cytoplasm, model.lame_nucleus))
 
@@ -177,15 +170,21 @@ def _energy_of_moduli(model, rho, psi, displacement):
     """μ ε:ε + ½λ(tr ε)² with the model's moduli of ρ, ψ (at the corners
     with the rotated discretisation: ρ, ψ given there)."""
     _, _, mu, lam, _, _ = model.coefficients(rho, psi)
-    geometry, grid = model.geometry, model.grid
+    trace, squares = _strain_invariants(model, displacement)
+    return mu * squares + 0.5 * lam * trace ** 2
+
+
+def _strain_invariants(model, displacement):
+    """tr ε and ε:ε of ``displacement`` with the model's discretisation (at
+    the corners with the rotated one, no FFT; spectral: five FFTs)."""
     displacement = np.ascontiguousarray(displacement, dtype=float)
+    geometry, grid = model.geometry, model.grid
     if _rotated(model):
         strain = np.empty((3,) + grid.shape)
         staggered.corner_strain(displacement, grid.dx, grid.dy, strain)
     else:
         strain = geometry.strain(model.fft, grid, model.fft.forward(displacement))
-    trace, squares = geometry.strain_invariants(strain, displacement, grid)
-    return mu * squares + 0.5 * lam * trace ** 2
+    return geometry.strain_invariants(strain, displacement, grid)
 
 
 def interface_power(model, rho, psi, displacement, velocity, hats=None,

@@ -64,6 +64,16 @@ def corner_average(field, out):
 
 
 @_jit
+def _gradient(u, j, i, jp, ip, ax, ay):
+    """(∂x u_x, ∂y u_x, ∂x u_y, ∂y u_y) at the corner of points (i, j),
+    (i+1, j), (i, j+1), (i+1, j+1); ``ax``, ``ay`` = 1/(2Δx), 1/(2Δy)."""
+    return (ax * (u[0, j, ip] + u[0, jp, ip] - u[0, j, i] - u[0, jp, i]),
+            ay * (u[0, jp, i] + u[0, jp, ip] - u[0, j, i] - u[0, j, ip]),
+            ax * (u[1, j, ip] + u[1, jp, ip] - u[1, j, i] - u[1, jp, i]),
+            ay * (u[1, jp, i] + u[1, jp, ip] - u[1, j, i] - u[1, j, ip]))
+
+
+@_jit
 def corner_strain(u, hx, hy, out):
     """(ε_xx, ε_yy, ε_xy) at the corners from u at the grid points."""
     ny, nx = u.shape[1], u.shape[2]
@@ -72,10 +82,7 @@ def corner_strain(u, hx, hy, out):
         jp = j + 1 if j + 1 < ny else 0
         for i in range(nx):
             ip = i + 1 if i + 1 < nx else 0
-            dxux = ax * (u[0, j, ip] + u[0, jp, ip] - u[0, j, i] - u[0, jp, i])
-            dyux = ay * (u[0, jp, i] + u[0, jp, ip] - u[0, j, i] - u[0, j, ip])
-            dxuy = ax * (u[1, j, ip] + u[1, jp, ip] - u[1, j, i] - u[1, jp, i])
-            dyuy = ay * (u[1, jp, i] + u[1, jp, ip] - u[1, j, i] - u[1, j, ip])
+            dxux, dyux, dxuy, dyuy = _gradient(u, j, i, jp, ip, ax, ay)
             out[0, j, i] = dxux
             out[1, j, i] = dyuy
             out[2, j, i] = 0.5 * (dyux + dxuy)
@@ -98,10 +105,7 @@ def stress_divergence(u, mu, lam, active, use_active, hx, hy, out):
         jp = j + 1 if j + 1 < ny else 0
         for i in range(nx):
             ip = i + 1 if i + 1 < nx else 0
-            dxux = ax * (u[0, j, ip] + u[0, jp, ip] - u[0, j, i] - u[0, jp, i])
-            dyux = ay * (u[0, jp, i] + u[0, jp, ip] - u[0, j, i] - u[0, j, ip])
-            dxuy = ax * (u[1, j, ip] + u[1, jp, ip] - u[1, j, i] - u[1, jp, i])
-            dyuy = ay * (u[1, jp, i] + u[1, jp, ip] - u[1, j, i] - u[1, j, ip])
+            dxux, dyux, dxuy, dyuy = _gradient(u, j, i, jp, ip, ax, ay)
             m, lm = mu[j, i], lam[j, i]
             trace = dxux + dyuy
             shear = 0.5 * (dyux + dxuy)

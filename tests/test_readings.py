@@ -364,7 +364,8 @@ def test_every_setup_takes_the_seed_interface_model(name):
     assert run.model.cell.interface_model == "seed"
     record = run.parameter_record()
     assert record["setup"]["interface_model"] == record["cell"]["interface_model"] == "seed"
-    with pytest.raises(ValueError, match=r"interface_model = 'sharp' is not one of \['seed'\]"):
+    with pytest.raises(ValueError,
+                       match=r"interface_model = 'sharp' is not one of \['seed', 'second-order'\]"):
         sc.setups.get(name)(interface_model="sharp")
     with pytest.raises(TypeError, match="interface_model = 1 must be a string"):
         sc.setups.get(name)(interface_model=1)
@@ -377,7 +378,7 @@ def test_the_interface_model_is_saved_and_rebuilt(plane_run):
     assert sc.Cell.from_attrs(recorded["cell"]).interface_model == "seed"
     assert sc.setups.from_dataset(ds).model.cell.interface_model == "seed"
     assert sc.Cell().interface_model == "seed"
-    assert set(sc.params.INTERFACE_MODELS) == {"seed"}
+    assert set(sc.params.INTERFACE_MODELS) == {"seed", "second-order"}
 
 
 def test_the_command_line_takes_and_refuses_an_interface_model(tmp_path, capsys):
@@ -386,7 +387,8 @@ def test_the_command_line_takes_and_refuses_an_interface_model(tmp_path, capsys)
     out = tmp_path / "a.nc"
     assert cli.main(["run", "adhered-disk", "--set", "interface_model=sharp",
                      "--out", str(out)]) == 2
-    assert "interface_model = 'sharp' is not one of ['seed']" in capsys.readouterr().err
+    assert ("interface_model = 'sharp' is not one of ['seed', 'second-order']"
+            in capsys.readouterr().err)
     assert not out.exists()
     assert cli.main(["run", "adhered-disk", "--quick", "--set", "interface_model=seed",
                      "--out", str(out), "--no-png"]) == 0
