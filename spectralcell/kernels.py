@@ -65,27 +65,6 @@ def derivative_hat(phi_hat, which, kx, ky, kxd, kyd, scale, out):
 
 
 @_jit
-def mechanics_coefficients(rho, psi, lam_c, mu_c, lam_n, mu_n, contraction, active_scale,
-                           h_rho, h_psi, mu, lam, active, stiffness):
-    """h(ρ), h(ψ) with h(φ) = φ²(3 − 2φ); μ = (h_ρ − h_ψ) μ_C + h_ψ μ_N (same
-    for λ); s = (h_ρ − f h_ψ) σ0 d; ``stiffness`` set to 0 (the force terms
-    add theirs)."""
-    ny, nx = rho.shape
-    for j in range(ny):
-        for i in range(nx):
-            r = rho[j, i]
-            p = psi[j, i]
-            hr = r * r * (3.0 - 2.0 * r)
-            hp = p * p * (3.0 - 2.0 * p)
-            h_rho[j, i] = hr
-            h_psi[j, i] = hp
-            mu[j, i] = (hr - hp) * mu_c + hp * mu_n
-            lam[j, i] = (hr - hp) * lam_c + hp * lam_n
-            active[j, i] = (hr - contraction * hp) * active_scale
-            stiffness[j, i] = 0.0
-
-
-@_jit
 def _harmonic(weight, a, b):
     """[(1 − w)/a + w/b]⁻¹, the harmonic interpolation of two moduli
     (0 where one of them is 0, except at its own end w = 0 or 1)."""
@@ -95,12 +74,14 @@ def _harmonic(weight, a, b):
 
 
 @_jit
-def mechanics_coefficients_harmonic(rho, psi, lam_c, mu_c, lam_n, mu_n, contraction,
-                                    active_scale, h_rho, h_psi, mu, lam, active, stiffness):
-    """As :func:`mechanics_coefficients` for the ``"second-order"``
-    interface model: μ = h(ρ) [(1 − h(ψ))/μ_C + h(ψ)/μ_N]⁻¹ (same for λ),
-    the compliances interpolated across the nucleus' interface; s and the
-    rest unchanged (docs/model.md, "The second-order interface model")."""
+def mechanics_coefficients(rho, psi, lam_c, mu_c, lam_n, mu_n, contraction, active_scale,
+                           harmonic, h_rho, h_psi, mu, lam, active, stiffness):
+    """h(ρ), h(ψ) with h(φ) = φ²(3 − 2φ); μ = (h_ρ − h_ψ) μ_C + h_ψ μ_N (same
+    for λ); s = (h_ρ − f h_ψ) σ0 d; ``stiffness`` set to 0 (the force terms
+    add theirs). With ``harmonic`` (the ``"second-order"`` interface model,
+    docs/model.md, "The second-order interface model") μ = h_ρ [(1 − h_ψ)/μ_C
+    + h_ψ/μ_N]⁻¹ (same for λ): the compliances interpolated across the
+    nucleus' interface."""
     ny, nx = rho.shape
     for j in range(ny):
         for i in range(nx):
@@ -110,8 +91,12 @@ def mechanics_coefficients_harmonic(rho, psi, lam_c, mu_c, lam_n, mu_n, contract
             hp = p * p * (3.0 - 2.0 * p)
             h_rho[j, i] = hr
             h_psi[j, i] = hp
-            mu[j, i] = hr * _harmonic(hp, mu_c, mu_n)
-            lam[j, i] = hr * _harmonic(hp, lam_c, lam_n)
+            if harmonic:
+                mu[j, i] = hr * _harmonic(hp, mu_c, mu_n)
+                lam[j, i] = hr * _harmonic(hp, lam_c, lam_n)
+            else:
+                mu[j, i] = (hr - hp) * mu_c + hp * mu_n
+                lam[j, i] = (hr - hp) * lam_c + hp * lam_n
             active[j, i] = (hr - contraction * hp) * active_scale
             stiffness[j, i] = 0.0
 

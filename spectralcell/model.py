@@ -298,12 +298,11 @@ class Model:
         shape = self.grid.shape
         (lam_c, mu_c), (lam_n, mu_n) = self.lame_cytoplasm, self.lame_nucleus
         h_rho, h_psi, mu, lam, active, stiffness = (np.empty(shape) for _ in range(6))
-        kernel = (kernels.mechanics_coefficients_harmonic
-                  if self.cell.interface_model == "second-order"
-                  else kernels.mechanics_coefficients)
-        kernel(np.ascontiguousarray(rho), np.ascontiguousarray(psi), lam_c, mu_c, lam_n, mu_n,
-               self.cell.nucleus_contraction, self.active_stress_scale, h_rho, h_psi, mu, lam,
-               active, stiffness)
+        kernels.mechanics_coefficients(
+            np.ascontiguousarray(rho), np.ascontiguousarray(psi), lam_c, mu_c, lam_n, mu_n,
+            self.cell.nucleus_contraction, self.active_stress_scale,
+            self.cell.interface_model == "second-order", h_rho, h_psi, mu, lam, active,
+            stiffness)
         return h_rho, h_psi, mu, lam, active, stiffness
 
     def mechanics(self, fields: Fields) -> Mechanics:

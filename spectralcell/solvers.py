@@ -20,7 +20,7 @@ new solver is one class decorated with :func:`add_solver`.
     BiCGSTAB otherwise (docs/model.md, "Axial symmetry: the mirrored grid").
     With the rotated discretisation (``Numerics.discretisation``) the
     operator is the corner stencil of :mod:`spectralcell.staggered` and the
-    preconditioner Green–Jacobi (:class:`GreenJacobiSystem`).
+    preconditioner Green–Jacobi (:class:`spectralcell.staggered.GreenJacobiSystem`).
 """
 
 from __future__ import annotations
@@ -162,7 +162,7 @@ class ConstantReference(MechanicsSolver):
         if mechanics.corner is not None:
             # the rotated stencil's own reference (the spectral one would leave
             # the stencil's checkerboard-like modes undamped)
-            system = RotatedReferenceSystem(model, mechanics, mass, 0.55)
+            system = staggered.RotatedReferenceSystem(model, mechanics, mass, 0.55)
             increment, _ = system.precondition(residual)
             return SolveResult(increment, None, 0, 0.0, True)
         lam_ref, mu_ref, k_ref = model.reference_moduli(mechanics)
@@ -235,112 +235,6 @@ class _SymmetricSystem:
         """A x into the operator's buffer (which it returns)."""
         self.operator(x, self.fft.forward(x), self.ap)
         return self.ap
-
-
-class GreenJacobiSystem:
-    """Operator and Green–Jacobi preconditioner of the rotated discretisation.
-
-    The operator A = m + K + Dᴴ C D is the corner stencil
-    (:func:`spectralcell.staggered.stress_divergence`), applied in real
-    space. The preconditioner (Ladecký, Leute, Falsafi, Pultarová,
-    Pastewka, Junge & Zeman 2025, "Green–Jacobi preconditioning of FFT-based
-    solvers", arXiv 2508.02613) is P⁻¹ = 𝔇^{-1/2} G 𝔇^{-1/2}: 𝔇 the exact
-    diagonal of A (:func:`spectralcell.staggered.diagonal`), G the inverse
-    of the same stencil for a homogeneous medium of the stiffest
-    material's ratio λ/μ, scaled to a unit diagonal and shifted by
-    :attr:`shift` (:func:`spectralcell.staggered.unit_green_operator`). The
-    diagonal scaling makes the preconditioner see the local stiffness, so
-    the soft tails and the outside of the cell, where the moduli fall like
-    h(ρ), are as well preconditioned as the cell (the constant-reference
-    Fourier preconditioner hardly reaches them). 4 FFTs per iteration.
-    """
-
-    #: σ of the unit Green operator (corrects the k = 0 and checkerboard
-    #: modes, which the stencil leaves to the springs and the mass)
-    shift = 0.05
-
-    def __init__(self, model, mechanics, mass):
-        grid, fft = model.grid, model.fft
-        self.model, self.fft, self.mechanics, self.mass = model, fft, mechanics, mass
-        corner = mechanics.corner
-        diagonal = fft.empty_real((2,))
-        staggered.diagonal(corner.shear_modulus, corner.lame_lambda, mechanics.stiffness,
-                           mass, grid.dx, grid.dy, diagonal)
-        self.scale = 1.0 / np.sqrt(diagonal)
-        #: the same with the inverse transform's 1/N folded in
-        self.scale_out = self.scale * fft.inverse_scale
-        self.green = _unit_green(model)
-        self.ap = fft.empty_real((2,))
-        self.scratch = fft.empty_real((2,))
-
-    def precondition(self, r):
-        """z = P⁻¹ r; returns (z, r·z)."""
-        fft = self.fft
-        np.multiply(self.scale, r, out=self.scratch)
-        z_hat = fft.forward(self.scratch)
-        staggered.apply_block_inverse(z_hat, *self.green)
-        z = fft.inverse(z_hat, overwrite_input=True, normalise=False)
-        z *= self.scale_out
-        return z, _dot(r, z)
-
-    def operator(self, p, out):
-        """out = A p; returns p·A p."""
-        corner = self.mechanics.corner
-        divergence = self.scratch
-        staggered.stress_divergence(p, corner.shear_modulus, corner.lame_lambda,
-                                    corner.active_stress, False, self.model.grid.dx,
-                                    self.model.grid.dy, divergence)
-        return kernels.operator_finish(p, divergence, self.mechanics.stiffness, self.mass, out)
-
-    def apply(self, x):
-        """A x into the operator's buffer (which it returns)."""
-        self.operator(np.ascontiguousarray(x), self.ap)
-        return self.ap
-
-
-class RotatedReferenceSystem(GreenJacobiSystem):
-    """The rotated stencil preconditioned with the inverse of its own
-    constant-coefficient reference, m + K_ref + Dᴴ C_ref D (Willot 2015's
-    scheme as a preconditioner): the better choice for sharp, piecewise
-    constant moduli, where the diagonal scaling of Green–Jacobi mixes the
-    two sides of a jump (``PreconditionedCG.preconditioner =
-    "reference"``; benchmarks/static_solve.py races both)."""
-
-    def __init__(self, model, mechanics, mass, factor):
-        grid, fft = model.grid, model.fft
-        self.model, self.fft, self.mechanics, self.mass = model, fft, mechanics, mass
-        lam, mu, k_ref = model.reference_moduli(mechanics, factor)
-        a_xx, a_yy, a_xy = staggered.reference_symbol(grid, lam, mu)
-        # a floor on the mass keeps the k = 0 and checkerboard modes finite
-        floor = mass + k_ref + 1e-12 * (lam + 2 * mu) / min(grid.dx, grid.dy) ** 2
-        a_xx, a_yy = a_xx + floor, a_yy + floor
-        determinant = a_xx * a_yy - np.abs(a_xy) ** 2
-        scale = fft.inverse_scale
-        self.green = (np.ascontiguousarray(scale * a_yy / determinant),
-                      np.ascontiguousarray(scale * a_xx / determinant),
-                      np.ascontiguousarray(-scale * a_xy / determinant))
-        self.ap = fft.empty_real((2,))
-        self.scratch = fft.empty_real((2,))
-
-    def precondition(self, r):
-        """z = P⁻¹ r; returns (z, r·z)."""
-        z_hat = self.fft.forward(r)
-        staggered.apply_block_inverse(z_hat, *self.green)
-        z = self.fft.inverse(z_hat, overwrite_input=True, normalise=False)
-        return z, _dot(r, z)
-
-
-def _unit_green(model):
-    """The unit Green operator of :class:`GreenJacobiSystem` for ``model``,
-    computed once per model and kept on it."""
-    cached = getattr(model, "_unit_green", None)
-    if cached is None:
-        (lam_c, mu_c), (lam_n, mu_n) = model.lame_cytoplasm, model.lame_nucleus
-        lam, mu = (lam_c, mu_c) if mu_c >= mu_n else (lam_n, mu_n)
-        cached = staggered.unit_green_operator(model.grid, max(lam, 0.0) / mu,
-                                               GreenJacobiSystem.shift)
-        model._unit_green = cached
-    return cached
 
 
 class _GeneralSystem:
@@ -464,9 +358,10 @@ class PreconditionedCG(MechanicsSolver):
             return SolveResult(np.zeros_like(residual), None, 0, norm0, True)
         target = max(numerics.cg_tolerance * norm0, floor)
         if mechanics.corner is not None:
-            system = (GreenJacobiSystem(model, mechanics, mass)
+            system = (staggered.GreenJacobiSystem(model, mechanics, mass)
                       if self.preconditioner == "green-jacobi" else
-                      RotatedReferenceSystem(model, mechanics, mass, self.reference_factor))
+                      staggered.RotatedReferenceSystem(model, mechanics, mass,
+                                                         self.reference_factor))
             return self._real_conjugate_gradients(system, residual, numerics, guess, target,
                                                   norm0)
         reference = model.reference_moduli(mechanics, self.reference_factor)

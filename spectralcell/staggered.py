@@ -22,10 +22,11 @@ constant and the checkerboard (π/Δx, π/Δy) mode of each component; the
 springs of the force terms (adhesion, suppression, contact) and the mass
 term remove them.
 
-Everything here is real space: one pass over the corners computes the
-strain, the stress and the forces (no FFT). The Green–Jacobi
-preconditioner of :mod:`spectralcell.solvers` uses :func:`diagonal` and
-:func:`reference_symbol`.
+The stencil is real space: one pass over the corners computes the
+strain, the stress and the forces (no FFT). The systems that
+:class:`spectralcell.solvers.PreconditionedCG` solves with it (operator
+and preconditioner: :class:`GreenJacobiSystem`,
+:class:`RotatedReferenceSystem`) close this module.
 """
 
 from __future__ import annotations
@@ -34,6 +35,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from . import kernels
 from .kernels import _jit
 
 
@@ -159,15 +161,22 @@ def multipliers(grid):
     return (sx - 1.0) * (1.0 + sy) / (2.0 * hx), (1.0 + sx) * (sy - 1.0) / (2.0 * hy)
 
 
-def reference_symbol(grid, lam, mu):
+def symbol_parts(grid):
+    """(|D_x|², |D_y|², D̄_x D_y, D̄_y D_x) on the rfft2 grid: the parts of
+    :func:`reference_symbol`, which depend on the grid only."""
+    dx, dy = multipliers(grid)
+    return np.abs(dx) ** 2, np.abs(dy) ** 2, np.conj(dx) * dy, np.conj(dy) * dx
+
+
+def reference_symbol(grid, lam, mu, parts=None):
     """The 2×2 blocks (a_xx, a_yy, a_xy) of Dᴴ C D for constant moduli
     (λ, μ) at every rfft2 wavevector: a_xx = (λ + 2μ)|D_x|² + μ|D_y|²,
     a_yy = μ|D_x|² + (λ + 2μ)|D_y|², a_xy = λ D̄_x D_y + μ D̄_y D_x (row x,
-    column y; the block is Hermitian)."""
-    dx, dy = multipliers(grid)
-    px, py = np.abs(dx) ** 2, np.abs(dy) ** 2
+    column y; the block is Hermitian). ``parts``: :func:`symbol_parts` of
+    the grid, when the caller keeps them."""
+    px, py, xy, yx = symbol_parts(grid) if parts is None else parts
     return ((lam + 2.0 * mu) * px + mu * py, mu * px + (lam + 2.0 * mu) * py,
-            lam * np.conj(dx) * dy + mu * np.conj(dy) * dx)
+            lam * xy + mu * yx)
 
 
 @_jit
@@ -191,7 +200,7 @@ def unit_green_operator(grid, lam_over_mu: float, shift: float):
     mode. G is the Green operator of the Green–Jacobi preconditioner
     P⁻¹ = 𝔇^{-1/2} G 𝔇^{-1/2}, 𝔇 the diagonal of the variable-coefficient
     operator (Ladecký et al. 2025, arXiv 2508.02613; see
-    :class:`spectralcell.solvers.GreenJacobiSystem`)."""
+    :class:`GreenJacobiSystem`)."""
     a_xx, a_yy, a_xy = reference_symbol(grid, lam_over_mu, 1.0)
     # the constant diagonal of the stencil operator per component
     hx2, hy2 = grid.dx ** 2, grid.dy ** 2
@@ -203,3 +212,125 @@ def unit_green_operator(grid, lam_over_mu: float, shift: float):
     determinant = b_xx * b_yy - np.abs(b_xy) ** 2
     return (np.ascontiguousarray(b_yy / determinant), np.ascontiguousarray(b_xx / determinant),
             np.ascontiguousarray(-b_xy / determinant))
+
+
+# -- the systems of the inner solve ---------------------------------------------
+
+
+class GreenJacobiSystem:
+    """Operator and Green–Jacobi preconditioner of the rotated discretisation.
+
+    The operator A = m + K + Dᴴ C D is the corner stencil
+    (:func:`spectralcell.stress_divergence`), applied in real
+    space. The preconditioner (Ladecký, Leute, Falsafi, Pultarová,
+    Pastewka, Junge & Zeman 2025, "Green–Jacobi preconditioning of FFT-based
+    solvers", arXiv 2508.02613) is P⁻¹ = 𝔇^{-1/2} G 𝔇^{-1/2}: 𝔇 the exact
+    diagonal of A (:func:`spectralcell.diagonal`), G the inverse
+    of the same stencil for a homogeneous medium of the stiffest
+    material's ratio λ/μ, scaled to a unit diagonal and shifted by
+    :attr:`shift` (:func:`spectralcell.unit_green_operator`). The
+    diagonal scaling makes the preconditioner see the local stiffness, so
+    the soft tails and the outside of the cell, where the moduli fall like
+    h(ρ), are as well preconditioned as the cell (the constant-reference
+    Fourier preconditioner hardly reaches them). 4 FFTs per iteration.
+    """
+
+    #: σ of the unit Green operator (corrects the k = 0 and checkerboard
+    #: modes, which the stencil leaves to the springs and the mass)
+    shift = 0.05
+
+    def __init__(self, model, mechanics, mass):
+        grid, fft = model.grid, model.fft
+        self.model, self.fft, self.mechanics, self.mass = model, fft, mechanics, mass
+        corner = mechanics.corner
+        exact = fft.empty_real((2,))
+        diagonal(corner.shear_modulus, corner.lame_lambda, mechanics.stiffness, mass,
+                 grid.dx, grid.dy, exact)
+        self.scale = 1.0 / np.sqrt(exact)
+        #: the same with the inverse transform's 1/N folded in
+        self.scale_out = self.scale * fft.inverse_scale
+        self.green = _cached(model).green
+        self.ap = fft.empty_real((2,))
+        self.scratch = fft.empty_real((2,))
+
+    def precondition(self, r):
+        """z = P⁻¹ r; returns (z, r·z)."""
+        fft = self.fft
+        np.multiply(self.scale, r, out=self.scratch)
+        z_hat = fft.forward(self.scratch)
+        apply_block_inverse(z_hat, *self.green)
+        z = fft.inverse(z_hat, overwrite_input=True, normalise=False)
+        z *= self.scale_out
+        return z, float(kernels.dot(r, z))
+
+    def operator(self, p, out):
+        """out = A p; returns p·A p."""
+        corner = self.mechanics.corner
+        divergence = self.scratch
+        stress_divergence(p, corner.shear_modulus, corner.lame_lambda,
+                                    corner.active_stress, False, self.model.grid.dx,
+                                    self.model.grid.dy, divergence)
+        return kernels.operator_finish(p, divergence, self.mechanics.stiffness, self.mass, out)
+
+    def apply(self, x):
+        """A x into the operator's buffer (which it returns)."""
+        self.operator(np.ascontiguousarray(x), self.ap)
+        return self.ap
+
+
+class RotatedReferenceSystem(GreenJacobiSystem):
+    """The rotated stencil preconditioned with the inverse of its own
+    constant-coefficient reference, m + K_ref + Dᴴ C_ref D (Willot 2015's
+    scheme as a preconditioner): the better choice for sharp, piecewise
+    constant moduli, where the diagonal scaling of Green–Jacobi mixes the
+    two sides of a jump (``PreconditionedCG.preconditioner =
+    "reference"``; benchmarks/static_solve.py races both)."""
+
+    def __init__(self, model, mechanics, mass, factor):
+        grid, fft = model.grid, model.fft
+        self.model, self.fft, self.mechanics, self.mass = model, fft, mechanics, mass
+        lam, mu, k_ref = model.reference_moduli(mechanics, factor)
+        a_xx, a_yy, a_xy = reference_symbol(grid, lam, mu, _cached(model).parts)
+        # a floor on the mass keeps the k = 0 and checkerboard modes finite
+        floor = mass + k_ref + 1e-12 * (lam + 2 * mu) / min(grid.dx, grid.dy) ** 2
+        a_xx, a_yy = a_xx + floor, a_yy + floor
+        determinant = a_xx * a_yy - np.abs(a_xy) ** 2
+        scale = fft.inverse_scale
+        self.green = (np.ascontiguousarray(scale * a_yy / determinant),
+                      np.ascontiguousarray(scale * a_xx / determinant),
+                      np.ascontiguousarray(-scale * a_xy / determinant))
+        self.ap = fft.empty_real((2,))
+        self.scratch = fft.empty_real((2,))
+
+    def precondition(self, r):
+        """z = P⁻¹ r; returns (z, r·z)."""
+        z_hat = self.fft.forward(r)
+        apply_block_inverse(z_hat, *self.green)
+        z = self.fft.inverse(z_hat, overwrite_input=True, normalise=False)
+        return z, float(kernels.dot(r, z))
+
+
+class _Cached:
+    """What the systems of one model compute once: the symbol's parts
+    (every step of the semi-implicit scheme needs them) and the unit Green
+    operator of :class:`GreenJacobiSystem` (made on first use)."""
+
+    def __init__(self, model):
+        self.model, self.parts, self._green = model, symbol_parts(model.grid), None
+
+    @property
+    def green(self):
+        if self._green is None:
+            (lam_c, mu_c), (lam_n, mu_n) = self.model.lame_cytoplasm, self.model.lame_nucleus
+            lam, mu = (lam_c, mu_c) if mu_c >= mu_n else (lam_n, mu_n)
+            self._green = unit_green_operator(self.model.grid, max(lam, 0.0) / mu,
+                                              GreenJacobiSystem.shift)
+        return self._green
+
+
+def _cached(model) -> _Cached:
+    """The :class:`_Cached` of ``model``, kept on it."""
+    cached = getattr(model, "_staggered_cache", None)
+    if cached is None:
+        cached = model._staggered_cache = _Cached(model)
+    return cached

@@ -289,27 +289,27 @@ def plate_compression(**parameters) -> Run:
 def _plate_forces(ds, run, history):
     """(force, force per length or None) of every record, nN (and nN/µm);
     in plane strain ``upper_plate_force`` = (F/L)·L is added to ``ds``."""
-    records = history.diagnostics
-    if run.model.geometry.axisymmetric:
-        return np.asarray(records.get("upper_plate_force", []), dtype=float), None
-    per_length = np.asarray(records.get("upper_plate_force_per_length", []), dtype=float)
-    force = per_length * (4.0 / 3.0 * run.parameters["cell_radius"])
-    ds["upper_plate_force"] = ("time", force, {
-        "units": "nN", "long_name": "force of the cell on the upper plate, (F/L)·L with "
-                                    "L = 4/3 R_C, every step"})
-    return force, per_length
+    return _per_cylinder_length(ds, run, history, "upper_plate_force",
+                                "force of the cell on the upper plate")
 
 
 def _seed_forces(ds, run, history):
     """(F_seed, F_seed per length or None) of every record, nN (and nN/µm);
     in plane strain ``seed_force`` = (F_seed/L)·L is added to ``ds``."""
+    return _per_cylinder_length(ds, run, history, "seed_force", SEED_FORCE)
+
+
+def _per_cylinder_length(ds, run, history, name, what):
+    """The series ``name`` of every record (axial symmetry), or in plane
+    strain its per-length series ``name_per_length`` times L = 4/3 R_C,
+    added to ``ds`` as ``name``; returns (values, per length or None)."""
     records = history.diagnostics
     if run.model.geometry.axisymmetric:
-        return np.asarray(records.get("seed_force", []), dtype=float), None
-    per_length = np.asarray(records.get("seed_force_per_length", []), dtype=float)
+        return np.asarray(records.get(name, []), dtype=float), None
+    per_length = np.asarray(records.get(f"{name}_per_length", []), dtype=float)
     force = per_length * (4.0 / 3.0 * run.parameters["cell_radius"])
-    ds["seed_force"] = ("time", force, {
-        "units": "nN", "long_name": f"{SEED_FORCE}, (F/L)·L with L = 4/3 R_C, every step"})
+    ds[name] = ("time", force, {
+        "units": "nN", "long_name": f"{what}, (F/L)·L with L = 4/3 R_C, every step"})
     return force, per_length
 
 
