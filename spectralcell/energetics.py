@@ -16,7 +16,7 @@ import types
 
 import numpy as np
 
-from . import operators, staggered
+from . import operators, staggered, staggered_axi
 from .model import Mechanics, interpolation, interpolation_derivative, shifted_outward
 
 
@@ -179,6 +179,12 @@ def _strain_invariants(model, displacement):
     the corners with the rotated one, no FFT; spectral: five FFTs)."""
     displacement = np.ascontiguousarray(displacement, dtype=float)
     geometry, grid = model.geometry, model.grid
+    if _rotated(model) and geometry.axisymmetric:
+        # (ε_rr, ε_zz, ε_rz, ε_θθ) at the corners, the hoop strain averaged there
+        strain = np.empty((4,) + grid.shape)
+        staggered_axi.corner_strain(displacement, grid.inverse_x, grid.dx, grid.dy, strain)
+        return (strain[0] + strain[1] + strain[3],
+                strain[0] ** 2 + strain[1] ** 2 + 2.0 * strain[2] ** 2 + strain[3] ** 2)
     if _rotated(model):
         strain = np.empty((3,) + grid.shape)
         staggered.corner_strain(displacement, grid.dx, grid.dy, strain)
@@ -227,12 +233,14 @@ def interface_power(model, rho, psi, displacement, velocity, hats=None,
     gamma = model.cell.suppression
     if _rotated(model):
         # the springs are the points', the corner energy depends on the
-        # corners' averaged phase fields
+        # corners' averaged phase fields (and has the corners' weights)
         springs = -interpolation_derivative(rho) * rate_rho * 0.5 * gamma * u2
         rho, psi = _at_corners(rho), _at_corners(psi)
         rate_rho, rate_psi = _at_corners(rate_rho), _at_corners(rate_psi)
-        density = springs + (interpolation_derivative(rho) * rate_rho * w_c
-                             + interpolation_derivative(psi) * rate_psi * (w_n - w_c))
+        elastic = (interpolation_derivative(rho) * rate_rho * w_c
+                   + interpolation_derivative(psi) * rate_psi * (w_n - w_c))
+        return (model.geometry.integrate(springs, model.grid)
+                + _corner_integral(model, elastic))
     else:
         density = (interpolation_derivative(rho) * rate_rho * (w_c - 0.5 * gamma * u2)
                    + interpolation_derivative(psi) * rate_psi * (w_n - w_c))
@@ -250,4 +258,13 @@ def strain_energy(model, rho, psi, displacement, strain_energies=None) -> float:
     axial symmetry): nN·µm (fJ) in axial symmetry and plane stress, nN·µm
     per µm of length in plane strain. See :func:`strain_energy_density`."""
     density = strain_energy_density(model, rho, psi, displacement, strain_energies)
+    if _rotated(model):
+        return _corner_integral(model, density)
     return model.geometry.integrate(density, model.grid)
+
+
+def _corner_integral(model, density) -> float:
+    """Σ_c W_c density(c): the integral of a field at the cell corners with
+    the corners' weights (:meth:`~spectralcell.geometry.Geometry.corner_weight`;
+    the grid cell's area in the plane, π|r_c|ΔrΔz in axial symmetry)."""
+    return float(np.sum(density * model.geometry.corner_weight(model.grid)))

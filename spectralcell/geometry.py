@@ -87,6 +87,17 @@ class Geometry:
         """∫ field dΩ with the geometry's measure."""
         return float(np.sum(field * self.volume_weight(grid)))
 
+    def corner_weight(self, grid):
+        """Measure of the dual cell of each cell corner (the rotated
+        discretisation's energy sums over the corners): the grid cell's
+        area in the plane."""
+        return grid.cell_area
+
+    def for_discretisation(self, discretisation: str) -> "Geometry":
+        """The geometry as the mechanics' ``discretisation`` needs it (this
+        one; axial symmetry has a variant for the rotated stencil)."""
+        return self
+
     # -- mechanics ---------------------------------------------------------
     @staticmethod
     def strain(fft, grid, displacement_hat):
@@ -266,6 +277,43 @@ class Axisymmetric(Geometry):
         plane n·H·n − Δφ minus the azimuthal term (1/r)∂_r φ of the 3D
         Laplacian (2/R on a sphere)."""
         return normal_curvature(grad, hessian, floor) - grid.inverse_x * grad[0]
+
+    def corner_weight(self, grid):
+        """W_c = π|r_c| Δr Δz of the cell corners, ``(1, nx)``: the
+        trapezoidal rule of 2πr dr dz at the corner radii r_c = x_i + Δr/2
+        (0 on the axis; see :mod:`spectralcell.staggered_axi`)."""
+        nx = grid.shape[1]
+        radius = (np.arange(nx) - nx // 2 + 1) * grid.dx
+        return (np.pi * np.abs(radius) * grid.dx * grid.dy)[np.newaxis, :]
+
+    def for_discretisation(self, discretisation: str) -> "Geometry":
+        """:class:`RotatedAxisymmetric` for ``"rotated"``, else this one."""
+        return RotatedAxisymmetric() if discretisation == "rotated" else self
+
+
+class RotatedAxisymmetric(Axisymmetric):
+    """Axial symmetry with the rotated discretisation of the mechanics
+    (:mod:`spectralcell.staggered_axi`): the corner energy Σ_c W_c ε:C:ε
+    makes the weighted system symmetric positive definite in the plain
+    inner product (conjugate gradients solve it), and its constant
+    reference holds every 1/r term, so the constant-reference solve is
+    stable here (``"semi-implicit"`` is allowed). Everything else is
+    :class:`Axisymmetric`'s."""
+
+    symmetric_operator = True
+    explicit_mechanics = True
+
+    def volume_weight(self, grid):
+        """π|r| Δr Δz per point, the volume of its dual cell between its two
+        corners, with no end correction at the axis: the measure of the
+        stencil's force balance and of its dissipation, so that readings
+        and energies are those of the discrete dynamics (the end
+        correction would make the two columns next to the axis 9 % stiffer
+        than their load)."""
+        return np.pi * np.abs(grid.coordinates[0]) * grid.dx * grid.dy
+
+    def for_discretisation(self, discretisation: str) -> "Geometry":
+        return self if discretisation == "rotated" else Axisymmetric()
 
 
 GEOMETRY_CLASSES = {cls.name: cls for cls in (PlaneStress, PlaneStrain, Axisymmetric)}

@@ -37,7 +37,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from . import kernels, staggered
+from . import kernels, staggered, staggered_axi
 from .forces import ForceTerm, Suppression
 from .geometry import Geometry, normal_curvature
 from .grid import Grid
@@ -201,7 +201,7 @@ class Model:
     def __init__(self, grid: Grid, cell: Cell, geometry: Geometry, forces=(),
                  numerics: Numerics | None = None):
         numerics = numerics or Numerics()
-        self.grid, self.cell, self.geometry = grid, cell, geometry
+        self.grid, self.cell = grid, cell
         self.forces = list(forces)
         for term in self.forces:
             if not isinstance(term, ForceTerm):
@@ -213,9 +213,8 @@ class Model:
         self.discretisation = numerics.discretisation
         if self.discretisation == "auto":
             self.discretisation = "fourier" if geometry.axisymmetric else "rotated"
-        if self.discretisation == "rotated" and geometry.axisymmetric:
-            raise ValueError("discretisation = 'rotated' is not available in the axisymmetric "
-                             "geometry yet; use discretisation = 'fourier'")
+        # axial symmetry has a variant of its geometry for the rotated stencil
+        self.geometry = geometry = geometry.for_discretisation(self.discretisation)
         self.lame_cytoplasm = geometry.lame(cell.cytoplasm, cell.thickness)
         self.lame_nucleus = geometry.lame(cell.nucleus, cell.thickness)
         self.active_stress_scale = cell.active_stress * geometry.stress_thickness(cell.thickness)
@@ -367,11 +366,15 @@ class Model:
     def _corner_divergence(self, displacement_hat, mechanics, active, displacement):
         """∇·Σ of the rotated discretisation (no FFT when the real u is
         given), and None for the strain (it lives at the corners:
-        :func:`spectralcell.staggered.corner_strain`)."""
+        :func:`spectralcell.staggered.corner_strain`; in axial symmetry
+        :func:`spectralcell.staggered_axi.stress_divergence`, the corner
+        forces over the points' volume element)."""
         if displacement is None:
             displacement = self.fft.inverse(displacement_hat)
         displacement = np.ascontiguousarray(displacement)
         corner, grid = mechanics.corner, self.grid
+        if self.geometry.axisymmetric:
+            return staggered_axi.stress_divergence(self, displacement, corner, active), None
         divergence = self.fft.empty_real((2,))
         staggered.stress_divergence(displacement, corner.shear_modulus, corner.lame_lambda,
                                     corner.active_stress, active, grid.dx, grid.dy, divergence)

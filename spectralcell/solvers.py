@@ -20,7 +20,10 @@ new solver is one class decorated with :func:`add_solver`.
     BiCGSTAB otherwise (docs/model.md, "Axial symmetry: the mirrored grid").
     With the rotated discretisation (``Numerics.discretisation``) the
     operator is the corner stencil of :mod:`spectralcell.staggered` and the
-    preconditioner Green–Jacobi (:class:`spectralcell.staggered.GreenJacobiSystem`).
+    preconditioner Green–Jacobi (:class:`spectralcell.staggered.GreenJacobiSystem`);
+    in axial symmetry the weighted corner stencil of
+    :mod:`spectralcell.staggered_axi`, solved by CG with the exact inverse
+    of its constant-coefficient reference plus the inverse diagonal.
 """
 
 from __future__ import annotations
@@ -32,7 +35,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from . import kernels, staggered
+from . import kernels, staggered, staggered_axi
 
 logger = logging.getLogger(__name__)
 
@@ -159,6 +162,11 @@ class ConstantReference(MechanicsSolver):
     explicit = True
 
     def _solve(self, model, mechanics, residual, mass, numerics, floor, guess, base_hat):
+        if mechanics.corner is not None and model.geometry.axisymmetric:
+            # the axisymmetric stencil's own reference, all 1/r terms in it
+            increment = staggered_axi.constant_reference_solve(model, mechanics, residual,
+                                                               mass, 0.55)
+            return SolveResult(increment, None, 0, 0.0, True)
         if mechanics.corner is not None:
             # the rotated stencil's own reference (the spectral one would leave
             # the stencil's checkerboard-like modes undamped)
@@ -357,6 +365,10 @@ class PreconditionedCG(MechanicsSolver):
         if norm0 == 0.0 or norm0 <= floor:
             return SolveResult(np.zeros_like(residual), None, 0, norm0, True)
         target = max(numerics.cg_tolerance * norm0, floor)
+        if mechanics.corner is not None and model.geometry.axisymmetric:
+            system = staggered_axi.AxisymmetricSystem(model, mechanics, mass)
+            return self._weighted_conjugate_gradients(system, residual, numerics, guess,
+                                                      target, norm0)
         if mechanics.corner is not None:
             system = (staggered.GreenJacobiSystem(model, mechanics, mass)
                       if self.preconditioner == "green-jacobi" else
@@ -424,6 +436,57 @@ class PreconditionedCG(MechanicsSolver):
             logger.warning("CG stopped at cg_max_iterations = %d with relative residual %.3g",
                            numerics.cg_max_iterations, math.sqrt(_dot(r, r)) / norm0)
         return SolveResult(increment, None, iterations, math.sqrt(_dot(r, r)), converged)
+
+    def _weighted_conjugate_gradients(self, system, residual, numerics, guess, target,
+                                      norm0):
+        """Preconditioned conjugate gradients on the weighted system S δ =
+        W_g r of axial symmetry (:class:`spectralcell.staggered_axi.AxisymmetricSystem`),
+        symmetric positive definite in the plain inner product; it stops on
+        the force-density norm ‖r‖ of the library's other solves. A solve
+        counts as stagnated when 100 iterations brought no 1 % gain."""
+        increment, r, iterations, done = _start(residual, guess, system.apply, target, norm0)
+        norm = math.sqrt(_dot(r, r))
+        if done:
+            return SolveResult(increment, None, iterations, norm, True)
+        r = system.weigh(r)
+        inverse_weight = system.cache.inverse_point_weight
+        z, rz = system.precondition(r)
+        p = z.copy()
+        converged = stagnated = False
+        best, since_best = norm, 0
+        while iterations < numerics.cg_max_iterations:
+            alpha = rz / system.operator(p, system.ap)
+            norm = math.sqrt(staggered_axi.weighted_update(increment, r, p, system.ap, alpha,
+                                                           inverse_weight))
+            iterations += 1
+            if norm <= target:
+                converged = True
+                break
+            if norm < 0.99 * best:
+                best, since_best = norm, 0
+            else:
+                since_best += 1
+                if since_best >= 100:
+                    stagnated = True
+                    self._count_cg_stagnation(best / norm0, iterations)
+                    break
+            z, rz_new = system.precondition(r)
+            beta = rz_new / rz
+            rz = rz_new
+            kernels.add_scaled(p, z, beta)
+        else:
+            logger.warning("CG stopped at cg_max_iterations = %d with relative residual %.3g",
+                           numerics.cg_max_iterations, norm / norm0)
+        return SolveResult(increment, None, iterations, norm, converged, stagnated)
+
+    def _count_cg_stagnation(self, relative, iterations):
+        """Count a stagnated CG solve (logged at the 1st, 10th, 100th, ...)."""
+        self.stagnations += 1
+        count = self.stagnations
+        if _power_of_ten(count):
+            logger.warning("CG stagnated at a relative residual of %.3g after %d iterations "
+                           "(%d time%s in this run so far; logged at the 1st, 10th, 100th, "
+                           "...)", relative, iterations, count, "" if count == 1 else "s")
 
     def _bicgstab(self, system, residual, numerics, guess, target, norm0):
         """BiCGSTAB for axial symmetry.

@@ -172,12 +172,10 @@ def test_rotated_and_fourier_converge_to_the_same_equilibrium(grid, tolerance, a
         float(fourier.edge_displacement_simulated), rel=agreement)
 
 
-def test_static_needs_an_inner_solve_and_rotated_is_plane_only():
+def test_static_needs_an_inner_solve():
     with pytest.raises(ValueError, match="equilibrium_method = 'static'"):
         sc.setups.adhered_disk(grid=64, scheme="semi-implicit",
                                equilibrium_method="static").execute(progress=False)
-    with pytest.raises(ValueError, match="discretisation = 'rotated'"):
-        sc.setups.plate_compression(grid=64, discretisation="rotated")
 
 
 def test_interrupted_static_run_resumes_exactly(tmp_path, monkeypatch):
