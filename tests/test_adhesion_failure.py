@@ -75,12 +75,27 @@ def test_relaxation_time_does_not_depend_on_dt(reference):
 def test_bdf2_is_second_order_where_euler_is_not():
     """Fixed steps of 0.02 s ≈ τ_R/8: variable-step BDF2 (restarted with
     Euler at the removal) keeps τ_R within 1 % of the dt = 2 ms value;
-    backward Euler is off by its first-order error ≈ Δt/(2τ_R) ≈ 6 %."""
-    tau = {order: float(failure(dt=0.02, adaptive=0, time_order=order).relaxation_time)
-           for order in (1, 2)}
-    exact = float(failure(dt=0.002, adaptive=0).relaxation_time)
-    assert tau[2] == pytest.approx(exact, rel=0.01)
-    assert abs(tau[1] / exact - 1) > 0.03
+    backward Euler is off by its first-order error ≈ Δt/(2τ_R) ≈ 6 %.
+
+    To compare time schemes alone, the contraction lasts a fixed 0.6 s
+    (ended at its force tolerance, its end state depends on Δt) and the
+    inner solves go to 10⁻⁴: with the default cg_tolerance of 3·10⁻² their
+    error accumulates over the steps (rotated, 64²: τ_R 0.35 % apart between
+    Δt = 2 ms and 1 ms; at 10⁻⁴: 0.17157, 0.17094, 0.170903, 0.170902 s at
+    Δt = 20, 10, 2, 1 ms)."""
+    from spectralcell.protocols import Stage
+
+    def tau(**settings):
+        run = sc.setups.adhesion_failure(**{**SMALL, "adaptive": 0, "cg_tolerance": 1e-4,
+                                            **settings})
+        contraction, relaxation = run.stages
+        run.stages = (Stage(contraction.name, 0.6, False, contraction.changes), relaxation)
+        return float(run.execute(progress=False).relaxation_time)
+
+    tau_bdf2, tau_euler = (tau(dt=0.02, time_order=order) for order in (2, 1))
+    exact = tau(dt=0.002)
+    assert tau_bdf2 == pytest.approx(exact, rel=0.01)
+    assert abs(tau_euler / exact - 1) > 0.03
 
 
 def test_long_steps_and_short_steps_end_the_contraction_in_the_same_state():

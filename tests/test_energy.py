@@ -19,20 +19,23 @@ from spectralcell import shapes
 from spectralcell.geometry import Axisymmetric, PlaneStrain, PlaneStress
 from spectralcell.grid import Grid
 from spectralcell.model import Model, interpolation
-from spectralcell.params import Cell, Material
+from spectralcell.params import Cell, Material, Numerics
 
 GRID = Grid.square(96, 30.0)
 A = 3.0   # Gaussian width, µm: Φ is 1e-21 at the boundary
 
 
-def _model(geometry, nucleus_modulus=1.0, poisson=0.3):
+def _model(geometry, nucleus_modulus=1.0, poisson=0.3, discretisation="fourier", grid=GRID):
+    """The model of these checks; spectral derivatives unless told (the
+    rotated discretisation's corner energy is second order, checked
+    separately)."""
     cell = Cell(cytoplasm=Material(1.0, poisson), nucleus=Material(nucleus_modulus, poisson),
                 active_stress=0.0, interface_width=0.8)
-    return Model(GRID, cell, geometry)
+    return Model(grid, cell, geometry, numerics=Numerics(discretisation=discretisation))
 
 
-def _gradient_field():
-    x, y = GRID.coordinates
+def _gradient_field(grid=GRID):
+    x, y = grid.coordinates
     phi = np.exp(-(x * x + y * y) / A ** 2)
     return np.stack([-2 * x / A ** 2 * phi, -2 * y / A ** 2 * phi])
 
@@ -66,6 +69,23 @@ def test_strain_energy_of_a_gradient_field_against_quadrature(geometry, dimensio
     # without the hoop strain (or with the plane measure) axial symmetry is off by O(1)
     if dimensions == 3:
         assert abs(_radial_energy(lam, mu, 2) - expected) > 0.1 * expected
+
+
+@pytest.mark.parametrize("geometry", [PlaneStress(), PlaneStrain()])
+def test_rotated_corner_energy_is_second_order_against_quadrature(geometry):
+    """The rotated discretisation's energy (the corner sum of ½σ:ε with
+    corner strains) converges to the same quadrature at second order: the
+    error falls about fourfold per halving of Δx."""
+    errors = []
+    for n in (48, 96):
+        grid = Grid.square(n, 30.0)
+        model = _model(geometry, discretisation="rotated", grid=grid)
+        lam, mu = model.lame_cytoplasm
+        ones, zeros = np.ones(grid.shape), np.zeros(grid.shape)
+        energy = model.strain_energy(ones, zeros, _gradient_field(grid))
+        errors.append(abs(energy / _radial_energy(lam, mu, 2) - 1))
+    assert errors[1] < 0.02
+    assert 3.0 < errors[0] / errors[1] < 5.0
 
 
 def test_strain_energy_interpolates_cytoplasm_and_nucleus():

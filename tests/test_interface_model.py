@@ -79,16 +79,18 @@ def test_seed_is_first_order_on_the_same_disk():
 
 def test_set_ups_without_the_model_refuse_it():
     with pytest.raises(ValueError, match="interface_model = 'second-order' is not available"):
-        sc.setups.plate_compression(grid=64, interface_model="second-order")
+        sc.setups.adhesion_failure(grid=64, interface_model="second-order")
     with pytest.raises(ValueError, match="interface_model = 'bogus'"):
         sc.setups.adhered_disk(grid=64, interface_model="bogus")
 
 
 def test_energies_follow_the_model():
     """E_γ with the moved spring; the strain energy from the model's own
-    (harmonic) moduli; the interfaces' power is refused, not wrong."""
+    (harmonic) moduli; the interfaces' power is refused, not wrong. (The
+    density is checked on spectral strains: fourier pinned.)"""
     run = sc.setups.adhered_disk(grid=64, interface_model="second-order", t_end=0.02,
-                                 fft_backend="scipy")
+                                 fft_backend="scipy", discretisation="fourier",
+                                 equilibrium_method="march")
     ds = run.execute(progress=False)
     model, state = run.model, run.final_state
     from spectralcell import energetics
