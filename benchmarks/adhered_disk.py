@@ -45,6 +45,7 @@ sys.path.insert(0, os.path.join(os.path.dirname(__file__), ".."))
 
 import spectralcell as sc  # noqa: E402
 from spectralcell import diagnostics  # noqa: E402
+from spectralcell.runner import static_steps  # noqa: E402
 from spectralcell.stepping import integrate  # noqa: E402
 
 
@@ -143,7 +144,7 @@ def main(argv=None):
     last[0] = time.perf_counter()
     state, history = integrate(stepper, run.state, run.t_end, until_equilibrium=True,
                                progress=False, callback=callback,
-                               static=stepper.numerics.equilibrium_method == "static")
+                               static=static_steps(run.stage_list()[0], stepper))
     for _ in range(5):
         sample_ffts()
     fft_seconds = float(np.median(forward_samples))
@@ -179,7 +180,7 @@ def main(argv=None):
         "steps_run": history.steps, "converged": history.converged,
         "seconds_in_all": float(np.sum(walls)),
         "fft_equivalents_in_all": float(np.sum(walls)) / fft_seconds,
-        "final_residual": float(history.residual[-1]),
+        "final_residual": float(history.final_residual),  # of the final state
         "final_edge_displacement": float(final),
         "rejected_steps": int(np.sum(history.rejected)),
     }

@@ -393,9 +393,7 @@ def _integrate_stages(run: Run, progress, output, history, first: int):
         if index == len(stages) - 1 and (not run.stages or run.extension is not None):
             end = run.t_end
             until = until and (run.extension is None or run.extension["equilibrium"])
-        method = run.stepper.numerics.equilibrium_method
-        static = until and current.quasi_static and (
-            method == "static" or (method == "auto" and run.stepper.solver.iterative))
+        static = until and static_steps(current, run.stepper)
         state, history = integrate(run.stepper, state, end, until_equilibrium=until,
                                    diagnostics=diagnostics, progress=progress,
                                    output=output, history=history,
@@ -408,6 +406,16 @@ def _integrate_stages(run: Run, progress, output, history, first: int):
         if snapshots is not None and state.time != snapshots[-1].time:
             snapshots.append(state)
     return state, history
+
+
+def static_steps(stage, stepper) -> bool:
+    """Whether ``stage`` reaches its equilibrium by static steps with
+    ``stepper``: a stage marked ``quasi_static``, and
+    ``Numerics.equilibrium_method`` "static", or "auto" with an inner-solve
+    scheme (docs/model.md, "Quasi-static stages as statics")."""
+    method = stepper.numerics.equilibrium_method
+    return stage.quasi_static and (method == "static"
+                                   or (method == "auto" and stepper.solver.iterative))
 
 
 def stage_label(run: Run, index: int) -> str:
