@@ -27,7 +27,13 @@ Usage (from the repository root)::
 dt = 0.01 s, t_end = 10 s, equilibrium tolerance 1e-3; implicit-pcg uses
 dt = 0.01 s, t_end = 20 s, tolerance 1e-4). The default is semi-implicit
 because one implicit-pcg run at 512² took 23 min on the 2-core machine of
-experiments/README.md, against ~1-2 min semi-implicit. ``--case`` restricts a
+experiments/README.md, against ~1-2 min semi-implicit; with
+``--scheme implicit-pcg --discretisation rotated --equilibrium-method static``
+all four sets run in about 2 min (docs/validation.md, "Set-up 1 with
+rotated differences and static steps").
+``--interface-model``, ``--discretisation`` and ``--equilibrium-method``
+pass the set-up's options of those names to every run (e.g. ``--only width
+--interface-model second-order``). ``--case`` restricts a
 set to the named cases (e.g. ``--only 1a --case 1a-E10-R0.5-w0.5``).
 ``--reuse`` loads an existing result file instead of running it again when its
 parameters match.
@@ -122,9 +128,16 @@ def _matches(ds: xr.Dataset, parameters: dict) -> bool:
     return finished and all(stored.get(k) == v for k, v in parameters.items())
 
 
+def _choices(args) -> dict:
+    """The model and discretisation options given on the command line."""
+    chosen = {"interface_model": args.interface_model, "discretisation": args.discretisation,
+              "equilibrium_method": args.equilibrium_method}
+    return {k: v for k, v in chosen.items() if v is not None}
+
+
 def run_case(case: Case, scheme: str, args) -> tuple[xr.Dataset, bool]:
     """Run (or, with --reuse, load) one case and save it; returns (dataset, ran)."""
-    parameters = {**case.parameters, "grid": args.grid, "scheme": scheme,
+    parameters = {**case.parameters, **_choices(args), "grid": args.grid, "scheme": scheme,
                   **SCHEME_SETTINGS[scheme]}
     path = args.out / f"adhered-disk_{case.name}.nc"
     if args.reuse and path.exists():
@@ -150,7 +163,8 @@ def run_case(case: Case, scheme: str, args) -> tuple[xr.Dataset, bool]:
 
 # ----------------------------------------------------------------------------- summary
 
-SUMMARY_COLUMNS = ["case", "set", "scheme", "grid", "w_um", "stiffness_ratio",
+SUMMARY_COLUMNS = ["case", "set", "scheme", "interface_model", "discretisation",
+                   "equilibrium_method", "grid", "w_um", "stiffness_ratio",
                    "nucleus_radius_ratio", "ring_radius_ratio", "f", "r_C_um", "r_N_um",
                    "u_sim_rC_um", "u_analytic_rC_um", "relative_error", "steps", "t_final_s",
                    "final_residual", "wall_time_s", "converged"]
@@ -165,7 +179,10 @@ def summary_row(case: Case, which: str, ds: xr.Dataset) -> dict:
     else:
         residual = np.nan
     return {
-        "case": case.name, "set": which, "scheme": p["scheme"], "grid": p["grid"],
+        "case": case.name, "set": which, "scheme": p["scheme"],
+        "interface_model": p.get("interface_model", "seed"),
+        "discretisation": p.get("discretisation", "fourier"),
+        "equilibrium_method": p.get("equilibrium_method", "march"), "grid": p["grid"],
         "w_um": p["interface_width"], "stiffness_ratio": p["stiffness_ratio"],
         "nucleus_radius_ratio": p["nucleus_radius_ratio"],
         "ring_radius_ratio": p["ring_radius_ratio"], "f": p["f"],
@@ -419,6 +436,9 @@ def width_fits(results_by_width: dict) -> dict:
                        c_per_um2=float(c))
         else:
             fit.update(model="a + b w", a_extrapolated=float(a_lin), b_per_um=float(b_lin))
+        # the observed order: the log-log slope of |error| between the
+        # widest and the narrowest width (1 first order, 2 second)
+        fit["order"] = float(np.log(abs(err[-1] / err[0])) / np.log(w[-1] / w[0]))
         fit["pass"] = {f"w={_fmt(wi)}": bool(abs(ei) <= TARGETS.get(wi, np.inf))
                        for wi, ei in zip(w, err) if wi in TARGETS} | {
             "w->0": bool(abs(fit["a_extrapolated"]) <= TARGETS[0.0])}
@@ -474,6 +494,12 @@ def main(argv=None):
     parser.add_argument("--scheme", default="semi-implicit",
                         choices=tuple(SCHEME_SETTINGS),
                         help="mechanics scheme of every run (default semi-implicit)")
+    parser.add_argument("--interface-model", choices=("seed", "second-order"),
+                        help="interface model of every run (default: the set-up's, seed)")
+    parser.add_argument("--discretisation", choices=("auto", "fourier", "rotated"),
+                        help="mechanics discretisation (default: the set-up's, auto)")
+    parser.add_argument("--equilibrium-method", choices=("auto", "march", "static"),
+                        help="how the runs reach equilibrium (default: the set-up's, auto)")
     parser.add_argument("--t-end", type=float,
                         help="override the largest simulated time t_end, s (a convergence check)")
     parser.add_argument("--equilibrium-tolerance", type=float,
@@ -511,7 +537,7 @@ def main(argv=None):
             continue
         for case in selected_cases:
             if case.name in done and _matches(done[case.name], {
-                    **case.parameters, "scheme": scheme, "grid": args.grid,
+                    **case.parameters, **_choices(args), "scheme": scheme, "grid": args.grid,
                     **SCHEME_SETTINGS[scheme]}):
                 ds = done[case.name]
             else:
@@ -525,10 +551,10 @@ def main(argv=None):
                          c.width): ds for c, ds in results}
             fits = width_fits(by_width)
             for key, fit in fits.items():
-                logger.info("width %s: errors %s at w = %s µm; extrapolated a = %+.3f %% "
-                            "(b = %+.3f %%/µm); pass %s", key,
+                logger.info("width %s: errors %s at w = %s µm; order %.2f; extrapolated a = "
+                            "%+.3f %% (b = %+.3f %%/µm); pass %s", key,
                             ", ".join(f"{100 * e:+.2f} %" for e in fit["errors"]),
-                            fit["widths_um"], 100 * fit["a_extrapolated"],
+                            fit["widths_um"], fit["order"], 100 * fit["a_extrapolated"],
                             100 * fit["b_per_um"], fit["pass"])
             logger.info("figure %s", figure_width(by_width, fits, scheme, args.out))
             logger.info("figure %s", figure_history(results, which, scheme, args.out))

@@ -297,10 +297,11 @@ class Numerics(_Parameters):
         formulation); ``"rotated"``, rotated staggered differences (Willot
         2015), strain and moduli at the cell corners, well conditioned in
         soft and empty regions, with Green–Jacobi preconditioned CG
-        (docs/model.md, "The rotated discretisation"); ``"auto"`` (the
-        default): rotated in the plane geometries, fourier in axial
-        symmetry. ``"fourier"`` reproduces the results made before
-        ``"auto"`` became the default.
+        (docs/model.md, "The rotated discretisation"); ``"auto"``: rotated
+        in the plane geometries, fourier in axial symmetry. The default is
+        ``"fourier"``: the rotated one is faster but second order, and moves
+        some readings at the reference grids by more than the spectral
+        one's grid error (docs/model.md, "Choosing it").
     equilibrium_method : {"auto", "march", "static"}
         How a quasi-static stage (one that asks only for its equilibrium)
         reaches it: ``"march"``, time steps until the residual is below
@@ -309,9 +310,11 @@ class Numerics(_Parameters):
         fields' transport with the displacement increment
         (:mod:`spectralcell.statics`; an inner-solve scheme only, and only
         where static steps reach the marched equilibrium: stages marked
-        ``Stage.quasi_static``, the adhered disk); ``"auto"`` (the default):
-        static where allowed (with an inner-solve scheme), time steps
-        elsewhere.
+        ``Stage.quasi_static``, the adhered disk); ``"auto"``: static where
+        allowed (with an inner-solve scheme), time steps elsewhere. The
+        default is ``"march"``: the equilibrium of the phase fields depends
+        on the path to it (docs/model.md, "Quasi-static stages as
+        statics").
     fft_backend : {"auto", "pyfftw", "scipy"}
     fft_threads : int
     """
@@ -338,11 +341,11 @@ class Numerics(_Parameters):
                                      "fraction of its initial residual")
     cg_max_iterations: int = _param(1000, "1", 1, None, integer=True,
                                     doc="iteration cap of the inner solve")
-    discretisation: str = _choice("auto", DISCRETISATIONS,
+    discretisation: str = _choice("fourier", DISCRETISATIONS,
                                   doc="mechanics derivatives: fourier (spectral), rotated "
                                       "(staggered differences, robust in soft regions) or "
                                       "auto (rotated in the plane, fourier in axial symmetry)")
-    equilibrium_method: str = _choice("auto", EQUILIBRIUM_METHODS,
+    equilibrium_method: str = _choice("march", EQUILIBRIUM_METHODS,
                                       doc="quasi-static stages: march (time steps), static "
                                           "(static solves and transport) or auto (static "
                                           "where it reaches the marched equilibrium)")

@@ -250,7 +250,10 @@ def figure(dataset):
 SPEC = SetupSpec(
     name=NAME,
     # the displacement grows about in proportion: static steps reach the
-    # marched equilibrium (0.03 % at 256², tests/test_rotated.py)
+    # marched edge displacement (0.03 % at 256², tests/test_rotated.py) with
+    # the half-radius nucleus, 1.75 % apart with R_N/R_C = 0.75, and another
+    # rho = 1/2 contour (docs/validation.md, "Set-up 1 with rotated
+    # differences and static steps")
     static_equilibrium=True,
     interface_models=("seed", "second-order"),
     summary="set-up 1 of the model: adhered contracting disk with a nucleus vs the analytic "

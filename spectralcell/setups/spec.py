@@ -353,9 +353,10 @@ class SetupSpec:
         Parameters of a quick look besides its grid (``--quick``), e.g.
         looser tolerances where the reference ones cost most of the time.
     static_equilibrium : bool
-        Without stages: static steps reach the equilibrium of time steps
-        (``equilibrium_method = "static"`` is available; checked in
-        tests/test_rotated.py).
+        Without stages: static steps reach about the equilibrium of time
+        steps (``equilibrium_method = "static"`` is available; checked in
+        tests/test_rotated.py; where they part: docs/model.md, "Quasi-static
+        stages as statics").
     interface_models : tuple of str
         The interface models the set-up's terms implement (``"seed"``
         always; ``"second-order"`` where its force terms and outputs are
