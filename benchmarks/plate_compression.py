@@ -10,9 +10,16 @@ one after the other: compare their ratio, not the seconds (shared machine).
 
     PYTHONPATH=. python benchmarks/plate_compression.py [--grid 64] [--small]
         [--geometry axisymmetric] [--stiffness-ratio 10]
+        [--discretisation fourier|rotated|auto] [--interface-width W]
+        [--max-compression C] [--curve-only]
 
 ``--small`` (the default) uses the 24 µm domain of the tests (R_C = 6 µm,
-w = 0.8 µm); without it the set-up's default cell at the given grid.
+w = 0.8 µm); without it (``--full``) the set-up's default cell at the given
+grid. ``--curve-only`` runs the adaptive curve alone (no fixed-step
+reference) and reports its wall time, steps, FFTs, inner-solve
+stagnations, compressions and forces: the measurement of the rotated
+discretisation against the spectral one (run it once with each
+``--discretisation``).
 """
 
 from __future__ import annotations
@@ -42,10 +49,22 @@ def main(argv=None):
     parser.add_argument("--dt", type=float, default=0.01, help="largest adaptive step, s")
     parser.add_argument("--reference-dt", type=float, default=1e-4)
     parser.add_argument("--full", action="store_true", help="the set-up's default cell, not the small one")
+    parser.add_argument("--discretisation", default=None,
+                        help="Numerics.discretisation (the set-up's default if not given)")
+    parser.add_argument("--interface-width", type=float, default=None, help="w, µm")
+    parser.add_argument("--max-compression", type=float, default=None)
+    parser.add_argument("--curve-only", action="store_true",
+                        help="the adaptive curve alone, no fixed-step reference")
     args = parser.parse_args(argv)
     base = dict(grid=args.grid, geometry=args.geometry, stiffness_ratio=args.stiffness_ratio,
                 **({} if args.full else SMALL))
+    for name in ("discretisation", "interface_width", "max_compression"):
+        if getattr(args, name) is not None:
+            base[name] = getattr(args, name)
     adaptive, adaptive_wall = run(dict(base, dt=args.dt))
+    if args.curve_only:
+        print(json.dumps(_curve_summary(args, base, adaptive, adaptive_wall), indent=2))
+        return
     # the reference: fixed steps, no error control, and the library's default
     # inner-solve tolerance (3·10⁻²; the set-up's 0.3 is for long steps)
     reference, reference_wall = run(dict(base, dt=args.reference_dt, adaptive=0,
@@ -65,6 +84,21 @@ def main(argv=None):
         "wall_ratio": round(reference_wall / adaptive_wall, 2),
         "max_force_difference": float(difference.max()),
     }, indent=2))
+
+
+def _curve_summary(args, base, ds, wall):
+    """The JSON of ``--curve-only``."""
+    return {
+        "benchmark": "plate_compression_curve", "grid": args.grid,
+        "geometry": args.geometry, "small": not args.full,
+        "parameters": {key: value for key, value in base.items() if key != "grid"},
+        "discretisation": str(ds.attrs.get("discretisation", args.discretisation)),
+        "wall_s": round(wall, 1), "steps": int(ds.steps), "ffts": int(ds.fft_count),
+        "inner_solve_stagnations": int(ds.inner_solve_stagnations),
+        "step_converged": [int(c) for c in ds.step_converged.values],
+        "compression": [round(float(c), 5) for c in ds.compression.values],
+        "plate_force_nN": [round(float(f), 5) for f in ds.plate_force.values],
+    }
 
 
 if __name__ == "__main__":
