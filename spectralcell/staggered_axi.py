@@ -448,7 +448,8 @@ class AxisymmetricSystem:
         self.inverse_diagonal = 1.0 / exact
         (lam_c, mu_c), (lam_n, mu_n) = model.lame_cytoplasm, model.lame_nucleus
         lam0, mu0 = math.sqrt(max(lam_c, 0.0) * max(lam_n, 0.0)), math.sqrt(mu_c * mu_n)
-        floor = 1e-6 * (lam0 + 2.0 * mu0)
+        # the static solve's floor: 10⁻⁴ of the longest mode's stiffness
+        floor = 1e-4 * (lam0 + 2.0 * mu0) * (2.0 * np.pi / max(grid.lengths)) ** 2
         self.reference = cache.reference(model, lam0, mu0, preconditioner_mass(mass, floor))
         self.force = np.empty((2,) + grid.shape)
         self.ap = np.empty((2,) + grid.shape)

@@ -225,8 +225,7 @@ def test_plate_compression_agrees_with_the_spectral_run():
     rotated_run, rotated = _plates("rotated")
     _, fourier = _plates("fourier")
     assert rotated_run.stepper.scheme.stagnations == 0
-    assert int(rotated.attrs.get("inner_solve_stagnations",
-                                 rotated.get("inner_solve_stagnations", 0))) == 0
+    assert int(rotated.inner_solve_stagnations) == 0
     assert np.all(rotated.step_converged.values == 1)
     np.testing.assert_allclose(rotated.plate_force.values, fourier.plate_force.values,
                                rtol=5e-3)
