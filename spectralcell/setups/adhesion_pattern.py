@@ -44,7 +44,14 @@ PARAMETERS = table(
     Parameter("t_end", 20.0, "s", 0.0, None, low_open=True,
               doc="largest simulated time (the run stops at equilibrium)"),
     *material_parameters(),
-    *numerics_parameters(2e-3, "relative force residual that ends the run", dt=0.01),
+    # rotated differences by default: at 512 x 256 the spectral ones do not
+    # meet the tolerance before the marched state's instability sets in
+    # (docs/validation.md, set-up 2 "again, with today's numerics")
+    *numerics_parameters(2e-3, "relative force residual that ends the run", dt=0.01,
+                         discretisation="rotated",
+                         discretisation_doc="mechanics derivatives: rotated (the set-up's "
+                                            "default; it meets the tolerance at 512 x 256, the "
+                                            "spectral one does not), fourier or auto"),
 )
 
 

@@ -122,14 +122,20 @@ def numerics_parameters(equilibrium_tolerance: float, tolerance_doc: str,
                         error_tolerance: float = 0.0, cg_tolerance: float = 3e-2, *,
                         dt: float | None = None,
                         dt_doc: str = "largest time step (adaptive steps are shorter in fast "
-                                      "transients)") -> tuple:
+                                      "transients)",
+                        discretisation: str | None = None,
+                        discretisation_doc: str | None = None) -> tuple:
     """The numerical parameters of a set-up (:data:`NUMERICS_FIELDS` of
     :class:`~spectralcell.params.Numerics`, and ``dt`` when its default
     ``dt`` (s) is given) with the set-up's defaults of the equilibrium,
-    local time-error and inner-solve tolerances."""
+    local time-error and inner-solve tolerances, and of the mechanics'
+    ``discretisation`` where the set-up chooses another than Numerics'
+    (``discretisation_doc`` says why)."""
     defaults = {"equilibrium_tolerance": {"default": equilibrium_tolerance, "doc": tolerance_doc},
                 "error_tolerance": {"default": error_tolerance},
                 "cg_tolerance": {"default": cg_tolerance}}
+    if discretisation is not None:
+        defaults["discretisation"] = {"default": discretisation, "doc": discretisation_doc}
     names = NUMERICS_FIELDS if dt is None else ("dt",) + NUMERICS_FIELDS
     if dt is not None:
         defaults["dt"] = {"default": dt, "doc": dt_doc}
