@@ -41,14 +41,14 @@ def _apply(system, u):
     return out
 
 
-def test_rotated_is_taken_in_axial_symmetry_and_auto_chooses_it():
+def test_rotated_is_taken_in_axial_symmetry_and_auto_stays_spectral():
     grid = Grid.square(16, 8.0)
     model = _model(grid)
     assert model.discretisation == "rotated"
     assert isinstance(model.geometry, RotatedAxisymmetric)
     assert model.geometry.symmetric_operator and model.geometry.explicit_mechanics
     auto = _model(grid, numerics=Numerics(discretisation="auto"))
-    assert auto.discretisation == "rotated" and isinstance(auto.geometry, RotatedAxisymmetric)
+    assert auto.discretisation == "fourier" and type(auto.geometry) is Axisymmetric
     spectral = _model(grid, numerics=Numerics(discretisation="fourier"))
     assert type(spectral.geometry) is Axisymmetric and not spectral.geometry.symmetric_operator
 
