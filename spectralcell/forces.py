@@ -309,6 +309,95 @@ class Plates(Obstacle):
                 "edge_width": self.edge_width, "velocity": self.velocity}
 
 
+def surface_offset(rho, interface_width, clip=1e-9):
+    """s(ρ) = w artanh(2ρ − 1), µm: the signed distance (positive inside)
+    from the ρ = ½ level of a point on the tanh profile ½[1 + tanh(s/w)]
+    (docs/model.md, "Fields and helper functions"); ρ is clipped to
+    [clip, 1 − clip]."""
+    rho = np.clip(rho, clip, 1.0 - clip)
+    return interface_width * np.arctanh(2.0 * rho - 1.0)
+
+
+class SurfacePlates(Plates):
+    """Plates whose contact acts at the cell's surface ρ = ½: a penalty on
+    the overlap of that surface with each plate's face (docs/model.md,
+    "Obstacles, plates and cortical tension"),
+
+        F_c = −k max(d, 0) |∇h(ρ)| e,     d = ±y_s − h,   y_s = y − s(ρ) n_y,
+
+    e = ±ŷ on the upper (lower) side (from the centre towards the plate, so
+    the force pushes the cell away from it), n = ∇ρ/|∇ρ| the cell's
+    inward normal and s(ρ) (:func:`surface_offset`) the distance of the
+    point from the ρ = ½ level along it: y_s is the height of the surface
+    point nearest to x, d how far it has passed the face. Across the
+    interface d is the same at every point of a normal, so the traction
+    k max(d, 0) acts with the weight |∇h(ρ)| that integrates to one across
+    the interface, centred on ρ = ½, the weight of the active stress's
+    surface force ∇·(h(ρ)σ0 1). As k grows the overlap d = p/k of a contact
+    pressure p vanishes: the rigid frictionless contact (the force is along
+    the plates' normal).
+
+    Parameters
+    ----------
+    grid, half_gap, edge_width
+        As :class:`Plates` (φ_o is kept for the start's overlap test and
+        the drawings; the force does not use it).
+    stiffness : float
+        k, the penalty per overlap, kPa/µm (= nN/µm³; > 0).
+    interface_width : float
+        w of the cell's profile, µm.
+    gradient_floor : float
+        Regularisation of |∇ρ|² in n, 1/µm².
+    """
+
+    name = "surface_plates"
+
+    def __init__(self, grid, half_gap, edge_width, stiffness, interface_width,
+                 gradient_floor=1e-12):
+        super().__init__(grid, half_gap, edge_width, 1.0)
+        self.strength = check_number("contact_stiffness", stiffness, "kPa/µm", 0.0,
+                                     low_open=True)
+        self.interface_width = check_number("interface_width", interface_width, "µm", 0.0,
+                                            low_open=True)
+        self.gradient_floor = gradient_floor
+        self._side = np.where(grid.coordinates[1] >= 0.0, 1.0, -1.0)
+
+    def overlap(self, fields):
+        """d, µm: how far the cell's surface point nearest to each grid
+        point has passed the face of the plate on its side (≤ 0: clear)."""
+        gx, gy = fields.grad_rho
+        norm = np.sqrt(gx * gx + gy * gy + self.gradient_floor)
+        surface_height = (self.grid.coordinates[1]
+                          - surface_offset(fields.rho, self.interface_width) * gy / norm)
+        return self._side * surface_height - self.half_gap
+
+    def force(self, fields):
+        gx, gy = fields.grad_rho
+        rho = fields.rho
+        weight = 6.0 * rho * (1.0 - rho) * np.sqrt(gx * gx + gy * gy)
+        pressure = self.strength * np.maximum(self.overlap(fields), 0.0)
+        out = np.zeros((2,) + rho.shape)
+        out[1] = -self._side * pressure * weight
+        return out
+
+    #: safety factor of :meth:`step_limit`
+    step_safety = 1.5
+
+    def step_limit(self, cell, grid):
+        """The penalty acts through ρ, which the step moves only after the
+        mechanics: explicit in time. Its stiffness per volume peaks at
+        k·max|∇h(ρ)| = 0.75 k/w, which the friction relaxes in τ = ξw/(0.75k);
+        lagged by one step the feedback is stable for Δt < 2τ (measured on
+        the cylinder: Δt ≈ 2τ stalled the plate steps at a residual of 10⁻²);
+        the step is limited to 1.5 τ."""
+        return self.step_safety * cell.friction * self.interface_width / (0.75 * self.strength)
+
+    def to_attrs(self):
+        return {"contact": "surface", "contact_stiffness": self.strength,
+                "half_gap": self.half_gap, "edge_width": self.edge_width,
+                "velocity": self.velocity}
+
+
 class CorticalTension(ForceTerm):
     """Cortical (surface) tension, F_st = λ_S κ_ρ ∇h(ρ)/f(h(ρ)) (docs/model.md,
     "Force terms"), κ_ρ = −∇·(∇ρ/|∇ρ|) the curvature of the cell's edge.

@@ -185,3 +185,28 @@ def test_cortical_tension_relaxes_the_cell_first():
     assert tense.sizes["compression"] == plain.sizes["compression"]
     assert np.all(np.diff(tense.plate_force.values) > 0)
     assert "retraction_compression" not in tense.dims
+
+
+def test_second_order_plates_hold_the_surface_at_their_faces(reference):
+    """interface_model = "second-order": the surface contact (k = α/w) starts
+    at the first face position inside the cell's surface (6.125 µm, still
+    off it, is not a step), every step ends at equilibrium, and the cell's
+    height H = H₀ − 2R_C·(δ/2R_C) exceeds the gap 2h between the faces only
+    by its penetration into them, 0 < H − 2h < 0.1 µm, where the seed's
+    excluded volume holds it 0.5–1 µm short of the faces (the reference
+    fixture) and compresses it 2.5 times as much at h = 5.75 µm."""
+    ds = sc.setups.plate_compression(**SMALL, interface_model="second-order",
+                                     discretisation="rotated").execute(progress=False)
+    np.testing.assert_allclose(ds.plate_face.values, [5.75, 5.4])
+    assert np.all(ds.step_converged.values == 1) and np.all(np.diff(ds.plate_force.values) > 0)
+    gap = 2 * ds.plate_face.values
+
+    def height(result):
+        return float(result.initial_height) - 12.0 * result.compression.values
+
+    assert np.all((height(ds) - gap > 0) & (height(ds) - gap < 0.1))
+    seed_gap = 2 * reference.plate_face.values
+    assert np.all((seed_gap - height(reference) > 0.5) & (seed_gap - height(reference) < 1.0))
+    seed_at_same_face = float(reference.compression.sel(compression=reference.compression[
+        reference.plate_face.values == 5.75]).values[0])
+    assert seed_at_same_face > 2.5 * float(ds.compression.values[0])
