@@ -180,11 +180,14 @@ def _strain_invariants(model, displacement):
     displacement = np.ascontiguousarray(displacement, dtype=float)
     geometry, grid = model.geometry, model.grid
     if _rotated(model) and geometry.axisymmetric:
-        # (ε_rr, ε_zz, ε_rz, ε_θθ) at the corners, the hoop strain averaged there
-        strain = np.empty((4,) + grid.shape)
+        # (ε_rr, ε_zz, ε_rz, ε_θθ) at the corners, the hoop strain averaged
+        # there; ε:ε carries the stencil's hourglass term ½η|q|² (its energy
+        # is μ η |q|²/2 of the corner, staggered_axi.HOURGLASS)
+        strain = np.empty((6,) + grid.shape)
         staggered_axi.corner_strain(displacement, grid.inverse_x, grid.dx, grid.dy, strain)
         return (strain[0] + strain[1] + strain[3],
-                strain[0] ** 2 + strain[1] ** 2 + 2.0 * strain[2] ** 2 + strain[3] ** 2)
+                strain[0] ** 2 + strain[1] ** 2 + 2.0 * strain[2] ** 2 + strain[3] ** 2
+                + 0.5 * staggered_axi.HOURGLASS * (strain[4] ** 2 + strain[5] ** 2))
     if _rotated(model):
         strain = np.empty((3,) + grid.shape)
         staggered.corner_strain(displacement, grid.dx, grid.dy, strain)

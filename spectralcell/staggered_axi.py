@@ -27,6 +27,13 @@ is 1/12 smaller on the two columns next to the axis, an end correction
 for smooth integrands; taken here, it stiffens those columns by 9 % and
 lowers the plate curve's compression by 1.5 % at 64² and 1.2 % at 128²).
 
+The corner strain does not see the checkerboard mode (π/Δr, π/Δz) of
+either component, and modes near it are soft; with no spring inside the
+cell only the mass term held them, and the micropipette's suction drove
+one into a runaway at the mouth. The corner energy therefore carries the
+hourglass term ½ W_c η μ |q|² (:data:`HOURGLASS`), an O(Δ²) change for
+smooth fields.
+
 The mechanics system (m + K − ∇·Σ) δ = r is then, multiplied by W_g,
 
     S δ = W_g r,   S = W_g (m + K) + Bᵀ W_c C B,
@@ -74,6 +81,16 @@ def point_weight_line(grid) -> np.ndarray:
     return np.pi * np.abs(np.asarray(grid.x, dtype=float)) * grid.dx * grid.dy
 
 
+#: η of the hourglass control: the corner energy gets ½ W_c η μ |q|², q =
+#: (u(i, j) − u(i+1, j) − u(i, j+1) + u(i+1, j+1))/(2 sqrt(ΔrΔz)) per
+#: component, the one pattern the corner strain does not see (the
+#: checkerboard (π/Δr, π/Δz) and, softly, its neighbourhood); for smooth u,
+#: q = ½ sqrt(ΔrΔz) ∂_r∂_z u + O(Δ³), an O(Δ²) change of the energy (the
+#: hourglass control of reduced-integration quadrilaterals, Flanagan &
+#: Belytschko 1981, Int. J. Numer. Meth. Eng. 17, 679)
+HOURGLASS = 1.0
+
+
 @_jit
 def _strain(u, j, i, jp, ip, inverse_r, ar, az):
     """(ε_rr, ε_zz, γ, ε_θθ) at the corner of points (i, j), (i+1, j),
@@ -89,11 +106,13 @@ def _strain(u, j, i, jp, ip, inverse_r, ar, az):
 
 @_jit
 def corner_strain(u, inverse_r, hr, hz, out):
-    """(ε_rr, ε_zz, ε_rz, ε_θθ) at the corners, ``out`` ``(4, ny, nx)``,
-    from u = (u_r, u_z) at the grid points (µm); ``inverse_r`` the signed
-    1/r of the grid columns (1/µm)."""
+    """(ε_rr, ε_zz, ε_rz, ε_θθ, q_r, q_z) at the corners, ``out`` ``(6, ny,
+    nx)``, from u = (u_r, u_z) at the grid points (µm); ``inverse_r`` the
+    signed 1/r of the grid columns (1/µm); q the hourglass pattern of
+    :data:`HOURGLASS`."""
     ny, nx = u.shape[1], u.shape[2]
     ar, az = 0.5 / hr, 0.5 / hz
+    ah = 0.5 / math.sqrt(hr * hz)
     for j in range(ny):
         jp = j + 1 if j + 1 < ny else 0
         for i in range(nx):
@@ -103,17 +122,22 @@ def corner_strain(u, inverse_r, hr, hz, out):
             out[1, j, i] = ezz
             out[2, j, i] = 0.5 * gamma
             out[3, j, i] = hoop
+            for f in range(2):
+                out[4 + f, j, i] = ah * (u[f, j, i] - u[f, j, ip] - u[f, jp, i] + u[f, jp, ip])
 
 
 @_jit
 def forces(u, mu, lam, active, use_active, inverse_r, weight, hr, hz, out):
     """out = −Bᵀ W_c σ(B u) at the grid points (nN with kPa moduli): the
     force −∂E/∂u of the corner energy, σ = 2μ ε + (λ tr ε + s) 1 at the
-    corners (s only with ``use_active``); ``mu``, ``lam``, ``active`` at
-    the corners, ``weight`` the corner weights W_c of each column. Returns
-    Σ_c W_c ε:C:ε (twice the elastic energy, without the active part)."""
+    corners (s only with ``use_active``), plus the hourglass term
+    η μ |q|² (:data:`HOURGLASS`); ``mu``, ``lam``, ``active`` at the
+    corners, ``weight`` the corner weights W_c of each column. Returns
+    Σ_c W_c (ε:C:ε + η μ |q|²) (twice the elastic energy, without the
+    active part)."""
     ny, nx = u.shape[1], u.shape[2]
     ar, az = 0.5 / hr, 0.5 / hz
+    ah = 0.5 / math.sqrt(hr * hz)
     for f in range(2):
         for j in range(ny):
             for i in range(nx):
@@ -149,6 +173,15 @@ def forces(u, mu, lam, active, use_active, inverse_r, weight, hr, hz, out):
             out[1, j, ip] += -qx + qz
             out[1, jp, i] += qx - qz
             out[1, jp, ip] += -qx - qz
+            # hourglass control: q = ah (u00 − u10 − u01 + u11) per component
+            for f in range(2):
+                q = ah * (u[f, j, i] - u[f, j, ip] - u[f, jp, i] + u[f, jp, ip])
+                energy += HOURGLASS * m * q * q
+                g = HOURGLASS * m * q * ah
+                out[f, j, i] -= g
+                out[f, j, ip] += g
+                out[f, jp, i] += g
+                out[f, jp, ip] -= g
     return energy
 
 
@@ -158,9 +191,11 @@ def diagonal(mu, lam, inverse_r, weight, lump, hr, hz, out):
     W_g (m + K) at the points): for u_r the sum over the point's four
     corners of W_c [(λ + 2μ)(1/(4Δr²) + 1/(16r²)) + μ/(4Δz²) ± λ/(4Δr r)]
     (+ where the point is its corner's right one), for u_z of
-    W_c [(λ + 2μ)/(4Δz²) + μ/(4Δr²)]."""
+    W_c [(λ + 2μ)/(4Δz²) + μ/(4Δr²)], both plus W_c η μ/(4ΔrΔz) of the
+    hourglass term."""
     ny, nx = mu.shape
     wr, wz = 0.25 / (hr * hr), 0.25 / (hz * hz)
+    wh = HOURGLASS * 0.25 / (hr * hz)
     for j in range(ny):
         jm = j - 1 if j > 0 else ny - 1
         for i in range(nx):
@@ -172,8 +207,8 @@ def diagonal(mu, lam, inverse_r, weight, lump, hr, hz, out):
                     w = weight[ic]
                     m, lm = w * mu[jc, ic], w * lam[jc, ic]
                     p2m = lm + 2.0 * m
-                    drr += p2m * (wr + q * q / 16.0) + m * wz + 0.25 * side * lm * q / hr
-                    dzz += p2m * wz + m * wr
+                    drr += p2m * (wr + q * q / 16.0) + m * (wz + wh) + 0.25 * side * lm * q / hr
+                    dzz += p2m * wz + m * (wr + wh)
             out[0, j, i] = drr
             out[1, j, i] = dzz
 
@@ -196,10 +231,11 @@ def stress_divergence(model, displacement, corner, active):
 
 @_jit
 def _corner_blocks(e, hr, hz, r_left, r_right, c0, left, right):
-    """B_L, B_R (4 × 2, strain rows ε_rr, ε_zz, ε_θθ, γ) of a corner at z
-    mode e = exp(i k_z Δz), and C0 B_L, C0 B_R into ``left``, ``right``
-    (each (2, 4, 2): B and C0 B)."""
+    """B_L, B_R (6 × 2, rows ε_rr, ε_zz, ε_θθ, γ and the hourglass q_r,
+    q_z) of a corner at z mode e = exp(i k_z Δz), and C0 B_L, C0 B_R into
+    ``left``, ``right`` (each (2, 6, 2): B and C0 B)."""
     bx, az, m = (1.0 + e) / (2.0 * hr), (e - 1.0) / (2.0 * hz), (1.0 + e) / 4.0
+    hg = (1.0 - e) * 0.5 / math.sqrt(hr * hz)
     for block, sign, radius in ((left, -1.0, r_left), (right, 1.0, r_right)):
         b = block[0]
         b[:, :] = 0.0
@@ -208,10 +244,12 @@ def _corner_blocks(e, hr, hz, r_left, r_right, c0, left, right):
         b[2, 0] = m / radius
         b[3, 0] = az
         b[3, 1] = sign * bx
-        for row in range(4):
+        b[4, 0] = -sign * hg
+        b[5, 1] = -sign * hg
+        for row in range(6):
             for col in range(2):
                 total = 0.0j
-                for k in range(4):
+                for k in range(6):
                     total += c0[row, k] * b[k, col]
                 block[1, row, col] = total
 
@@ -221,8 +259,8 @@ def _assemble(ny, order, radius, corner_w, point_w, hr, hz, c0, mass, diag, uppe
     """The chain blocks of A0 = m0 W_g + Bᵀ W_c C0 B per z mode: ``diag``
     (nk, n, 2, 2), ``upper`` (nk, n − 1, 2, 2) (chain point p to p + 1)."""
     nk, n = diag.shape[0], diag.shape[1]
-    left = np.empty((2, 4, 2), np.complex128)
-    right = np.empty((2, 4, 2), np.complex128)
+    left = np.empty((2, 6, 2), np.complex128)
+    right = np.empty((2, 6, 2), np.complex128)
     for k in range(nk):
         e = np.exp(2j * np.pi * k / ny)
         for p in range(n):
@@ -236,7 +274,7 @@ def _assemble(ny, order, radius, corner_w, point_w, hr, hz, c0, mass, diag, uppe
             for a in range(2):
                 for b in range(2):
                     dl, dr, up = 0.0j, 0.0j, 0.0j
-                    for s in range(4):
+                    for s in range(6):
                         dl += np.conj(left[0, s, a]) * left[1, s, b]
                         dr += np.conj(right[0, s, a]) * right[1, s, b]
                         up += np.conj(left[0, s, a]) * right[1, s, b]
@@ -320,10 +358,11 @@ class AxisymmetricReference:
         ny, nx = grid.shape
         self.model, self.ny = model, ny
         self.order = (np.arange(nx) + nx // 2) % nx
-        c0 = np.zeros((4, 4))
+        c0 = np.zeros((6, 6))
         c0[:3, :3] = lam0
         c0[0, 0] = c0[1, 1] = c0[2, 2] = lam0 + 2.0 * mu0
         c0[3, 3] = mu0
+        c0[4, 4] = c0[5, 5] = HOURGLASS * mu0
         nk = ny // 2 + 1
         self.inverse = np.empty((nk, nx, 2, 2), np.complex128)
         self.upper = np.empty((nk, nx - 1, 2, 2), np.complex128)

@@ -82,6 +82,25 @@ def test_operator_is_symmetric_positive_and_its_energy_is_the_corner_sum():
                                     force)) < 1e-20
 
 
+def test_checkerboard_stores_the_hourglass_energy():
+    """The corner strain does not see the checkerboard (π/Δr, π/Δz); the
+    hourglass term gives it the energy Σ_c W_c η μ q², q = 2/sqrt(ΔrΔz)
+    (without it the mode is free inside the cell, and the micropipette's
+    suction drove it into a runaway at the mouth)."""
+    grid = Grid((16, 20), (8.0, 12.0))
+    ny, nx = grid.shape
+    mu, lam = np.full(grid.shape, 0.7), np.full(grid.shape, 1.9)
+    checkerboard = np.zeros((2,) + grid.shape)
+    checkerboard[1] = (-1.0) ** (np.arange(ny)[:, None] + np.arange(nx)[None, :])
+    force = np.empty_like(checkerboard)
+    weight = staggered_axi.corner_weight_line(grid)
+    twice = staggered_axi.forces(checkerboard, mu, lam, 0 * mu, False, grid.inverse_x, weight,
+                                 grid.dx, grid.dy, force)
+    expected = staggered_axi.HOURGLASS * 0.7 * 4.0 / (grid.dx * grid.dy) * ny * weight.sum()
+    assert staggered_axi.HOURGLASS > 0
+    assert twice == pytest.approx(expected, rel=1e-12)
+
+
 def test_diagonal_is_exact():
     """The closed-form diagonal of S against probing with 3 × 3 combs (the
     stencil couples neighbours only)."""
