@@ -87,8 +87,9 @@ def point_weight_line(grid) -> np.ndarray:
 #: checkerboard (π/Δr, π/Δz) and, softly, its neighbourhood); for smooth u,
 #: q = ½ sqrt(ΔrΔz) ∂_r∂_z u + O(Δ³), an O(Δ²) change of the energy (the
 #: hourglass control of reduced-integration quadrilaterals, Flanagan &
-#: Belytschko 1981, Int. J. Numer. Meth. Eng. 17, 679)
-HOURGLASS = 1.0
+#: Belytschko 1981, Int. J. Numer. Meth. Eng. 17, 679); 4 because with 1
+#: the micropipette's aspiration stalled at the pipette's rim (docs/model.md)
+HOURGLASS = 4.0
 
 
 @_jit
