@@ -212,10 +212,10 @@ class Model:
         #: the discretisation of the mechanics ("auto" resolved)
         self.discretisation = numerics.discretisation
         if self.discretisation == "auto":
-            # axial symmetry: spectral (the rotated stencil's aspiration in
-            # set-up 7 is not robust yet: docs/model.md, "The rotated
-            # discretisation", "In axial symmetry")
-            self.discretisation = "fourier" if geometry.axisymmetric else "rotated"
+            # rotated in every geometry: in axial symmetry too it is faster and
+            # its readings agree with the spectral ones (docs/model.md, "The
+            # rotated discretisation", "In axial symmetry")
+            self.discretisation = "rotated"
         # axial symmetry has a variant of its geometry for the rotated stencil
         self.geometry = geometry = geometry.for_discretisation(self.discretisation)
         self.lame_cytoplasm = geometry.lame(cell.cytoplasm, cell.thickness)

@@ -41,14 +41,14 @@ def _apply(system, u):
     return out
 
 
-def test_rotated_is_taken_in_axial_symmetry_and_auto_stays_spectral():
+def test_rotated_is_taken_in_axial_symmetry_and_auto_chooses_it():
     grid = Grid.square(16, 8.0)
     model = _model(grid)
     assert model.discretisation == "rotated"
     assert isinstance(model.geometry, RotatedAxisymmetric)
     assert model.geometry.symmetric_operator and model.geometry.explicit_mechanics
     auto = _model(grid, numerics=Numerics(discretisation="auto"))
-    assert auto.discretisation == "fourier" and type(auto.geometry) is Axisymmetric
+    assert auto.discretisation == "rotated" and isinstance(auto.geometry, RotatedAxisymmetric)
     spectral = _model(grid, numerics=Numerics(discretisation="fourier"))
     assert type(spectral.geometry) is Axisymmetric and not spectral.geometry.symmetric_operator
 
@@ -174,7 +174,7 @@ def test_manufactured_solution_on_the_axis_converges_at_second_order(kind):
         errors.append(np.max(np.abs(result.increment - exact)[:, :, axis])
                       / np.max(np.abs(exact)))
     orders = np.log2(np.array(errors[:-1]) / np.array(errors[1:]))
-    # measured: gradient 2.97 (pre-asymptotic at 64²), 2.33; axial 2.01, 2.00
+    # measured: gradient 2.95 (pre-asymptotic at 64²), 2.37; axial 1.95, 1.99
     assert np.all(orders > 1.8) and 1.8 < orders[-1] < 2.5, (errors, orders)
 
 
