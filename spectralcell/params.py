@@ -298,8 +298,9 @@ class Numerics(_Parameters):
         formulation); ``"rotated"``, rotated staggered differences (Willot
         2015), strain and moduli at the cell corners, well conditioned in
         soft and empty regions, with Green–Jacobi preconditioned CG
-        (docs/model.md, "The rotated discretisation"); ``"auto"``: rotated
-        in the plane geometries, fourier in axial symmetry. The default is
+        (docs/model.md, "The rotated discretisation"; in axial symmetry a
+        weighted corner stencil solved by plain CG, "In axial symmetry");
+        ``"auto"``: rotated, in every geometry. The default is
         ``"fourier"``: the rotated one is faster but second order, and moves
         some readings at the reference grids by more than the spectral
         one's grid error (docs/model.md, "Choosing it").
@@ -345,7 +346,7 @@ class Numerics(_Parameters):
     discretisation: str = _choice("fourier", DISCRETISATIONS,
                                   doc="mechanics derivatives: fourier (spectral), rotated "
                                       "(staggered differences, robust in soft regions) or "
-                                      "auto (rotated in the plane, fourier in axial symmetry)")
+                                      "auto (rotated)")
     equilibrium_method: str = _choice("march", EQUILIBRIUM_METHODS,
                                       doc="quasi-static stages: march (time steps), static "
                                           "(static solves and transport) or auto (static "
