@@ -460,6 +460,10 @@ class SetupSpec:
         parts.numerics = self.numerics(parts.parameters)
         parts.forces = list(self.forces(parts))
         parts.model = Model(parts.grid, parts.cell, parts.geometry, parts.forces, parts.numerics)
+        # the geometry the mechanics' discretisation uses (axial symmetry with
+        # the rotated stencil: its dual-cell volume element), so that the
+        # readings and energies integrate with the discrete dynamics' weights
+        parts.geometry = parts.model.geometry
         parts.stepper = Stepper(parts.model, parts.numerics)
         parts.state = parts.stepper.initial_state(*self.initial_fields(parts))
         parts.stages = tuple(self.stages(parts))
