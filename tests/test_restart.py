@@ -157,6 +157,14 @@ FAILURE_ARGUMENTS = ["run", "adhesion-failure", "--grid", "64", "--no-png", "--n
                      "--set", "dt=0.002", "--set", "equilibrium_tolerance=3e-4",
                      "--checkpoint-every-steps", "9", "--snapshot-every-steps", "40"]
 
+#: set-up 4 in axial symmetry with the rotated stencil (its corner system and
+#: cached reference inverse must resume bit for bit too)
+PLATES_ROTATED_ARGUMENTS = ["run", "plate-compression", "--grid", "64", "--no-png",
+                            "--no-progress", "--set", "domain_size=24", "--set", "cell_radius=6",
+                            "--set", "interface_width=0.8", "--set", "plate_clearance=0.5",
+                            "--set", "discretisation=rotated", "--set", "max_compression=0.06",
+                            "--checkpoint-every-steps", "7", "--snapshot-every-steps", "40"]
+
 
 def _stage_of(checkpoint):
     try:
@@ -167,6 +175,7 @@ def _stage_of(checkpoint):
 
 @pytest.mark.parametrize("arguments,stage", [
     pytest.param(RUN_ARGUMENTS, 0, id="adhered-disk"),
+    pytest.param(PLATES_ROTATED_ARGUMENTS, 1, id="plates-axisymmetric-rotated"),
     # ~19 s: with -m slow (the default run keeps set-up 6 resumed mid-motion
     # in test_viscoelastic_compression and the goldens' resumed case)
     pytest.param(FAILURE_ARGUMENTS, 1, id="adhesion-failure-after-removal",
@@ -198,7 +207,10 @@ def test_killed_and_resumed_run_equals_uninterrupted_run(ledger, tmp_path, argum
                             env=env, capture_output=True, text=True)
     assert result.returncode == 0, result.stderr
     with xr.open_dataset(reference) as a, xr.open_dataset(killed) as b:
-        for name in ("rho", "psi", "u_x", "u_y", "stress_trace"):
+        fields = [name for name in ("rho", "psi", "u_x", "u_y", "u_r", "u_z", "stress_trace")
+                  if name in a]
+        assert len(fields) == 5, fields
+        for name in fields:
             ledger.intact(np.array_equal(a[name].values, b[name].values), name)
         times = b.time.values
         assert np.array_equal(a.time.values, times)
