@@ -17,9 +17,9 @@ from spectralcell.setups import RunFailed
 CROPPED = dict(domain_size=34.0, cell_radius=12.5)
 # the semi-implicit scheme keeps the default suite fast; its equilibrium
 # creeps (see docs/model.md) but the edge displacement is settled to ~0.3 %.
-# Spectral derivatives and time steps: the numbers below are the fourier
-# discretisation's, marched (the defaults, rotated and static, are checked
-# in tests/test_interface_model.py and tests/test_rotated.py)
+# Spectral derivatives and time steps, pinned: the numbers below are the
+# fourier discretisation's, marched (rotated differences and static steps
+# are checked in tests/test_interface_model.py and tests/test_rotated.py)
 FAST = dict(CROPPED, scheme="semi-implicit", discretisation="fourier",
             equilibrium_method="march")
 COARSE = dict(domain_size=36.0, cell_radius=12.5, grid=96, interface_width=0.75)
@@ -109,7 +109,7 @@ def test_unloaded_cell_keeps_its_volume():
 def test_equilibrium_does_not_depend_on_dt():
     """dt = 10⁻³ s and 10⁻² s reach the same equilibrium: edge displacement
     within 0.5 %, edge position within one grid spacing (implicit-pcg, time
-    steps: static steps, the default here, do not depend on dt at all)."""
+    steps, pinned: static steps do not depend on dt at all)."""
     results = [sc.setups.adhered_disk(**COARSE, dt=dt, equilibrium_tolerance=3e-4,
                                       t_end=5.0, equilibrium_method="march"
                                       ).execute(progress=False)
