@@ -468,7 +468,7 @@ class PreconditionedCG(MechanicsSolver):
                 since_best += 1
                 if since_best >= 100:
                     stagnated = True
-                    self._count_cg_stagnation(best / norm0, iterations)
+                    self._count_stagnation("CG", best / norm0, iterations)
                     break
             z, rz_new = system.precondition(r)
             beta = rz_new / rz
@@ -478,15 +478,6 @@ class PreconditionedCG(MechanicsSolver):
             logger.warning("CG stopped at cg_max_iterations = %d with relative residual %.3g",
                            numerics.cg_max_iterations, norm / norm0)
         return SolveResult(increment, None, iterations, norm, converged, stagnated)
-
-    def _count_cg_stagnation(self, relative, iterations):
-        """Count a stagnated CG solve (logged at the 1st, 10th, 100th, ...)."""
-        self.stagnations += 1
-        count = self.stagnations
-        if _power_of_ten(count):
-            logger.warning("CG stagnated at a relative residual of %.3g after %d iterations "
-                           "(%d time%s in this run so far; logged at the 1st, 10th, 100th, "
-                           "...)", relative, iterations, count, "" if count == 1 else "s")
 
     def _bicgstab(self, system, residual, numerics, guess, target, norm0):
         """BiCGSTAB for axial symmetry.
@@ -519,7 +510,8 @@ class PreconditionedCG(MechanicsSolver):
                     state.restart()
                     continue
                 stagnated = True
-                self._count_stagnation(state, norm0)
+                self._count_stagnation("BiCGSTAB", state.best_exact / norm0, state.iterations,
+                                      state.restarts)
                 break
             if state.sweep(system, target):
                 break
@@ -532,17 +524,19 @@ class PreconditionedCG(MechanicsSolver):
             increment, norm = state.best_increment, state.best_exact
         return SolveResult(increment, None, state.iterations, norm, norm <= target, stagnated)
 
-    def _count_stagnation(self, state, norm0):
-        """Count a stagnated solve; a long axisymmetric run can stagnate
-        hundreds of times: log the 1st, 10th, 100th, ... (with the count)."""
+    def _count_stagnation(self, solver, relative, iterations, restarts=None):
+        """Count a stagnated solve of ``solver`` ("CG", "BiCGSTAB"); a long
+        axisymmetric run can stagnate hundreds of times: log the 1st, 10th,
+        100th, ... (with the count)."""
         self.stagnations += 1
         count = self.stagnations
         if _power_of_ten(count):
-            logger.warning("BiCGSTAB stagnated at a relative residual of %.3g after %d "
-                           "iterations and %d restart%s (%d time%s in this run so far; logged "
-                           "at the 1st, 10th, 100th, ...)", state.best_exact / norm0,
-                           state.iterations, state.restarts, "" if state.restarts == 1 else "s",
-                           count, "" if count == 1 else "s")
+            after = (f"{iterations} iterations" if restarts is None else
+                     f"{iterations} iterations and {restarts} restart"
+                     f"{'' if restarts == 1 else 's'}")
+            logger.warning("%s stagnated at a relative residual of %.3g after %s (%d time%s in "
+                           "this run so far; logged at the 1st, 10th, 100th, ...)", solver,
+                           relative, after, count, "" if count == 1 else "s")
 
     @staticmethod
     def jacobi(model, mechanics, mass, inverse_r=None):
