@@ -3,7 +3,9 @@ contract (docs/api.md, 'The output contract').
 
 Every variable carries ``units`` and ``long_name``; the global attributes
 carry ``Conventions``, ``title``, ``source``, ``history``, ``setup``,
-``spectralcell_version``, ``fft_backend``, ``geometry`` and ``parameters``
+``spectralcell_version``, ``fft_backend``, ``discretisation`` (the
+mechanics' discretisation the run used, ``"auto"`` resolved), ``geometry``
+and ``parameters``
 (JSON of every parameter, enough to rebuild the run with
 :func:`spectralcell.setups.from_dataset`). Written files follow CF-1.10:
 coordinate variables carry no ``_FillValue``, and the time axes are meant to
@@ -74,6 +76,7 @@ def global_attributes(*, title, setup, model, parameters: dict) -> dict:
         "setup": setup,
         "spectralcell_version": __version__,
         "fft_backend": model.fft.backend,
+        "discretisation": model.discretisation,
         "geometry": model.geometry.name,
         "parameters": json.dumps(parameters, sort_keys=True, default=_json_default),
     }

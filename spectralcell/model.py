@@ -212,10 +212,9 @@ class Model:
         #: the discretisation of the mechanics ("auto" resolved)
         self.discretisation = numerics.discretisation
         if self.discretisation == "auto":
-            # rotated in every geometry: in axial symmetry too it is faster and
-            # its readings agree with the spectral ones (docs/model.md, "The
-            # rotated discretisation", "In axial symmetry")
-            self.discretisation = "rotated"
+            # rotated in axial symmetry (no stagnating inner solve, the same
+            # readings), spectral in the plane (docs/model.md, "Choosing it")
+            self.discretisation = "rotated" if geometry.axisymmetric else "fourier"
         # axial symmetry has a variant of its geometry for the rotated stencil
         self.geometry = geometry = geometry.for_discretisation(self.discretisation)
         self.lame_cytoplasm = geometry.lame(cell.cytoplasm, cell.thickness)

@@ -300,10 +300,14 @@ class Numerics(_Parameters):
         soft and empty regions, with Green–Jacobi preconditioned CG
         (docs/model.md, "The rotated discretisation"; in axial symmetry a
         weighted corner stencil solved by plain CG, "In axial symmetry");
-        ``"auto"``: rotated, in every geometry. The default is
-        ``"fourier"``: the rotated one is faster but second order, and moves
-        some readings at the reference grids by more than the spectral
-        one's grid error (docs/model.md, "Choosing it").
+        ``"auto"`` (the default): rotated in axial symmetry, where the
+        spectral inner solve stagnates at w/Δx ≈ 2–2.6 and the rotated one
+        reaches the same plate forces (within 0.11 %) and aspiration length
+        many times faster; fourier in the plane, where the rotated
+        differences, being second order, move some readings at the
+        reference grids by more than the spectral grid error
+        (docs/model.md, "Choosing it"). The resolved choice is the
+        dataset's ``discretisation`` attribute.
     equilibrium_method : {"auto", "march", "static"}
         How a quasi-static stage (one that asks only for its equilibrium)
         reaches it: ``"march"``, time steps until the residual is below
@@ -343,10 +347,10 @@ class Numerics(_Parameters):
                                      "fraction of its initial residual")
     cg_max_iterations: int = _param(1000, "1", 1, None, integer=True,
                                     doc="iteration cap of the inner solve")
-    discretisation: str = _choice("fourier", DISCRETISATIONS,
+    discretisation: str = _choice("auto", DISCRETISATIONS,
                                   doc="mechanics derivatives: fourier (spectral), rotated "
                                       "(staggered differences, robust in soft regions) or "
-                                      "auto (rotated)")
+                                      "auto (rotated in axial symmetry, fourier in the plane)")
     equilibrium_method: str = _choice("march", EQUILIBRIUM_METHODS,
                                       doc="quasi-static stages: march (time steps), static "
                                           "(static solves and transport) or auto (static "

@@ -2,6 +2,7 @@
 in cylindrical coordinates, the symmetric weak form of the inner solve, a
 body-force problem and a sphere under uniform radial load."""
 
+import dataclasses
 import math
 
 import numpy as np
@@ -21,10 +22,16 @@ A = 2.5   # width of the Gaussian potential, µm (decayed to 1e-10 at the bounda
 
 
 def _model(forces=(), friction=0.004, width=0.8, numerics=None, suppression=0.014, grid=GRID):
+    """The spectral axisymmetric model (this file tests the Fourier operators
+    in axial symmetry; ``"auto"``, the default, would take the rotated
+    stencil of tests/test_rotated_axi.py)."""
     material = Material(1.0, NU)
     cell = Cell(cytoplasm=material, nucleus=material, active_stress=0.0, friction=friction,
                 interface_width=width, suppression=suppression)
-    return Model(grid, cell, Axisymmetric(), list(forces), numerics or Numerics())
+    numerics = numerics or Numerics()
+    if numerics.discretisation == "auto":
+        numerics = dataclasses.replace(numerics, discretisation="fourier")
+    return Model(grid, cell, Axisymmetric(), list(forces), numerics)
 
 
 def _potential():

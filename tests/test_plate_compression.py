@@ -108,7 +108,9 @@ def test_streamed_run_gives_the_in_memory_curve(tmp_path, reference):
     (dict(nucleus_volume_fraction=0.95), "nucleus_volume_fraction"),
     (dict(poisson_ratio=0.5), "poisson_ratio"),
     (dict(geometry="plane-stress"), "geometry"),
-    (dict(geometry="axisymmetric", scheme="semi-implicit"), "scheme"),
+    # the explicit scheme has no spectral axisymmetric mechanics (the rotated
+    # stencil, the default there, has one)
+    (dict(geometry="axisymmetric", scheme="semi-implicit", discretisation="fourier"), "scheme"),
     (dict(shape="pancake", grid=65), "grid"),
     (dict(max_compression=0.7), "max_compression"),
 ])

@@ -307,20 +307,24 @@ def _axial_springs_energy(ds, rho, u_r, u_z, axis_correction=True):
 def test_springs_energy_against_a_direct_quadrature(relaxation):
     """E_γ at the end (the saved fields) and at the removal (the snapshot of
     the last compressed equilibrium) by a direct quadrature of the saved
-    half-plane: with the axis correction the model's volume element has, to
-    10⁻⁶ (the model integrates the whole mirrored grid, whose halves agree
-    to 3·10⁻⁸ after the run's 2000 steps); by the plain midpoint rule,
-    within its O(Δr²) axis error (3·10⁻³ here)."""
+    half-plane, to 10⁻⁶ (the model integrates the whole mirrored grid, whose
+    halves agree to 3·10⁻⁸ after the run's 2000 steps), with the volume
+    element of the run's discretisation: the plain midpoint rule for the
+    rotated stencil (its dual cells, the default in axial symmetry), the
+    rule with the axis correction for the spectral one; the other rule
+    differs by its O(Δr²) axis error (3·10⁻³ here)."""
     ds = relaxation
+    corrected = ds.attrs["discretisation"] == "fourier"
     fields = (ds.rho.values, ds.u_r.values, ds.u_z.values)
     assert float(ds.suppression_energy[-1]) == pytest.approx(
-        _axial_springs_energy(ds, *fields), rel=1e-6)
+        _axial_springs_energy(ds, *fields, axis_correction=corrected), rel=1e-6)
     assert float(ds.suppression_energy[-1]) == pytest.approx(
-        _axial_springs_energy(ds, *fields, axis_correction=False), rel=1e-2)
+        _axial_springs_energy(ds, *fields, axis_correction=not corrected), rel=1e-2)
     times = ds.snapshot_time.values
     removal = int(np.nonzero(times == float(ds.release_start))[0][0])
     at_removal = _axial_springs_energy(ds, *(ds[f"{name}_snapshot"].values[removal]
-                                             for name in ("rho", "u_r", "u_z")))
+                                             for name in ("rho", "u_r", "u_z")),
+                                       axis_correction=corrected)
     assert float(ds.initial_suppression_energy) == pytest.approx(at_removal, rel=1e-6)
     assert float(ds.initial_elastic_energy) == (float(ds.initial_strain_energy)
                                                 + float(ds.initial_suppression_energy))
@@ -332,7 +336,7 @@ def test_energy_identity_holds_at_every_time(relaxation):
     at every recorded time after it (5·10⁻⁴ measured); left out, E_γ would
     break it by its 16–23 % share. Without W, the interfaces' work (a
     diffuse-interface term of the seed model), the identity E_ε + E_γ + D =
-    E_0 is off by max|W|/E_0: 1.3 % here, ``elastic_energy_balance_error``."""
+    E_0 is off by max|W|/E_0 (about 1 % here), ``elastic_energy_balance_error``."""
     ds = relaxation
     released = np.isfinite(ds.dissipated_energy.values)
     strain = ds.strain_energy.values[released]

@@ -156,9 +156,10 @@ def test_relaxation_energies_decay_as_one_exponential_and_balance(relaxation):
     # 5·10⁻⁴ measured (the inner solve to 10⁻³, the first step after the removal short)
     assert float(ds.energy_balance_error) < 2e-3
     # each of the two diffuse-interface terms matters at this coarse size: without
-    # the springs' energy the balance is off by their share, without W by 1.4 %
+    # the springs' energy the balance is off by their share, without W by
+    # 0.9 % (the rotated stencil, the default in axial symmetry; 1.4 % spectral)
     assert float(ds.strain_dissipation_balance_error) > 0.1
-    assert np.max(np.abs((strain + springs + dissipated) / total[0] - 1)) > 0.01
+    assert np.max(np.abs((strain + springs + dissipated) / total[0] - 1)) > 0.005
     # the relaxation's inner solve is tight enough for the bookkeeping, and it is saved
     assert sc.io.parameters_of(ds)["numerics"]["cg_tolerance"] == 1e-3
     assert 0.1 < float(ds.initial_suppression_energy) / strain[0] < 0.3
