@@ -83,10 +83,10 @@ class StepController:
         """Log once that an explicit force term limits the step to ``limit`` s."""
         model = self.model
         limiting = min(model.forces, key=lambda term: term.step_limit(model.cell, model.grid))
+        rule = limiting.step_limit_rule
         logger.warning("the time step is limited to %.3g s (below dt = %.3g s) by the "
                        "explicitly treated force term %s%s", limit, self.numerics.dt,
-                       limiting.name, " (0.5 ξΔx²/λ_S)" if limiting.name ==
-                       "cortical_tension" else "")
+                       limiting.name, f" ({rule})" if rule else "")
         self._warned_limit = True
 
     @staticmethod

@@ -68,6 +68,14 @@ class ForceTerm:
         ∞ (most terms: they are implicit or harmless)."""
         return float("inf")
 
+    #: the formula of :meth:`step_limit`, for the message that it limits the step
+    step_limit_rule = ""
+    #: whether the phase fields' BDF2 update (its extrapolated shape) stays
+    #: stable at this term's :meth:`step_limit`; where not, a finite limit
+    #: keeps the phase update first order
+    #: (:meth:`spectralcell.model.Model.phase_history_allowed`)
+    stable_with_phase_history = False
+
     def at_time(self, time: float) -> None:
         """Called at the start of every step with the simulation time (s);
         terms that change with time (plates moving at a constant velocity)
@@ -264,6 +272,31 @@ class Plates(Obstacle):
     def _field(self, half_gap):
         return shapes.tanh_profile(self._distance - half_gap, self.edge_width)
 
+    #: the constant C of :meth:`step_limit` (measured: see there)
+    step_constant = 750.0
+    step_limit_rule = "C ξE_C e²/α², C = 750"
+    # measured with the BDF2 phase update (the set-up's default coupling)
+    stable_with_phase_history = True
+
+    def step_limit(self, cell, grid):
+        """The excluded-volume force acts through ρ, which a step moves only
+        after the mechanics: it is explicit in time, and the contact's
+        stiffness per area, k_A ∼ α/e (the force rises across the plate's
+        edge of width e), feeds back with one step's lag. An implicit step
+        damps a surface mode of wavelength λ by ξλ/Δt + E_C/λ per area, at
+        least 2 sqrt(ξE_C/Δt); the feedback is stable while that exceeds
+        k_A/2, so Δt < C ξ E_C e²/α². C = 750 is measured: plates on the
+        homogeneous sphere (rotated stencil, E_C = 1 kPa, α = 6 kPa) stalled
+        at a residual of 4–5·10⁻³ with Δt = 0.004 s at w = 0.25 µm and
+        Δt = 0.02 s at w = 0.5 µm, ran at 0.002 s and 0.01 s; a stiffer cell
+        (E_C × 4) or a softer contact (α / 2) ran at 0.02 s at w = 0.5 µm.
+        The limit is 0.0104 s at w = 0.5 µm, 0.0026 s at w = 0.25 µm (ξ =
+        0.004 nN·s/µm⁴)."""
+        if self.strength == 0.0:
+            return float("inf")
+        return (self.step_constant * cell.friction * cell.cytoplasm.youngs_modulus
+                * self.edge_width ** 2 / self.strength ** 2)
+
     def move_to(self, half_gap):
         """Place the plates' faces at ±``half_gap`` (µm) and stop them."""
         half_gap = check_number("half_gap", half_gap, "µm", 0.0, self.grid.lengths[0] / 2,
@@ -383,6 +416,10 @@ class SurfacePlates(Plates):
     #: safety factor of :meth:`step_limit`
     step_safety = 1.5
 
+    # measured with the first-order phase update
+    stable_with_phase_history = False
+    step_limit_rule = "1.5 ξw/(0.75k)"
+
     def step_limit(self, cell, grid):
         """The penalty acts through ρ, which the step moves only after the
         mechanics: explicit in time. Its stiffness per volume peaks at
@@ -444,6 +481,8 @@ class CorticalTension(ForceTerm):
         # λ_S κ ∇h(ρ)/f with κ = (κ|∇ρ|)/|∇ρ|
         return (self.tension * curvature_gradient / norm) * interface_direction(
             fields, self.saturation)
+
+    step_limit_rule = "0.5 ξΔx²/λ_S"
 
     #: safety factor of :meth:`step_limit`
     step_safety = 0.5

@@ -33,6 +33,7 @@ delegate to it.
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
 import numpy as np
@@ -243,6 +244,14 @@ class Model:
         (∞ when none limits it)."""
         return min((term.step_limit(self.cell, self.grid) for term in self.forces),
                    default=float("inf"))
+
+    def phase_history_allowed(self) -> bool:
+        """Whether the phase fields may take the BDF2 update: unless a force
+        term limits the step and is not known to stay stable with its
+        extrapolated shape (the explicit cortical tension went unstable
+        through it at its backward-Euler limit)."""
+        return all(math.isinf(term.step_limit(self.cell, self.grid))
+                   or term.stable_with_phase_history for term in self.forces)
 
     def set_time(self, time: float):
         """Bring time-dependent force terms (moving plates) to ``time``, s."""

@@ -343,17 +343,18 @@ class Stepper:
 
         The time scheme's mechanics needs the previous velocity; its phase
         update (with the extrapolated phase fields) also the previous phase
-        fields, and no force term that limits the step (the explicit
-        cortical tension went unstable through the extrapolated shape at its
-        backward-Euler limit; docs/model.md, "Time order: BDF2 for the
-        mechanics and the phase fields")."""
+        fields, and no force term that limits the step unless it stays stable
+        with that update (:meth:`~spectralcell.model.Model.phase_history_allowed`:
+        the explicit cortical tension went unstable through the extrapolated
+        shape at its backward-Euler limit; docs/model.md, "Time order: BDF2
+        for the mechanics and the phase fields")."""
         model, fft, scheme = self.model, self.model.fft, self.time_scheme
         # the step can take the time scheme where the history it needs is known
         history_met = history_known or not scheme.needs_previous_velocity
         phase_history = (history_met and scheme.needs_previous_phases
                          and state.previous_phases is not None
                          and state.previous_phase_hats is not None
-                         and math.isinf(model.step_limit()))
+                         and model.phase_history_allowed())
         current_hats = state.phase_hats
         if current_hats is None and scheme.needs_previous_phases:  # kept for the next step
             stack = fft.empty_real((2,))

@@ -212,3 +212,34 @@ def test_second_order_plates_hold_the_surface_at_their_faces(reference):
     seed_at_same_face = float(reference.compression.sel(compression=reference.compression[
         reference.plate_face.values == 5.75]).values[0])
     assert seed_at_same_face > 2.5 * float(ds.compression.values[0])
+
+
+@pytest.mark.parametrize("constant,converges", [(None, True), (1e9, False)])
+def test_plates_step_limit_keeps_the_plate_steps_converging(constant, converges,
+                                                            monkeypatch, caplog):
+    """The excluded-volume force is explicit: its lagged feedback stalls a
+    plate step (a residual that never falls below the tolerance) when Δt
+    exceeds about C ξE_C e²/α². A stiff contact (α = 24 kPa, w = 0.8 µm, e =
+    0.57 µm: limit 1.7·10⁻³ s) with dt = 0.03 s: with the limit both plate
+    steps end at equilibrium, the step never above it; without it (C = 10⁹)
+    neither does."""
+    from spectralcell.forces import Plates
+
+    if constant is not None:
+        monkeypatch.setattr(Plates, "step_constant", constant)
+    run = sc.setups.plate_compression(**dict(AXISYMMETRIC, plate_clearance=0.2),
+                                      excluded_volume=24.0, dt=0.03, max_compression=0.06,
+                                      step_duration=3.0)
+    limit = run.model.step_limit()
+    with caplog.at_level("WARNING"):
+        ds = run.execute(progress=False)
+    converged = ds.step_converged.values
+    assert converged.size == 2
+    if converges:
+        edge = 0.8 * np.sqrt(0.625 / 1.25)
+        assert limit == pytest.approx(750 * 0.004 * 1.0 * edge ** 2 / 24.0 ** 2)
+        assert np.all(converged == 1) and ds.dt.values.max() <= limit * (1 + 1e-12)
+        warnings = [r.getMessage() for r in caplog.records if "limited to" in r.getMessage()]
+        assert len(warnings) == 1 and "plates (C ξE_C e²/α², C = 750)" in warnings[0]
+    else:
+        assert not np.any(converged == 1)
