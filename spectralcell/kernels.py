@@ -279,6 +279,32 @@ def phase_explicit(phi, grad, hessian, velocity, diffusion, well_depth, stabilis
 
 
 @_jit
+def advection(velocity, grad, out):
+    """out = −v·∇φ, the advective rate of change of a phase field."""
+    ny, nx = out.shape
+    for j in range(ny):
+        for i in range(nx):
+            out[j, i] = -(velocity[0, j, i] * grad[0, j, i] + velocity[1, j, i]
+                          * grad[1, j, i])
+
+
+@_jit
+def undamp_advection(explicit_hat, advection_hat, diagonal, stabilisation, diffusion, kx, ky):
+    """Ê += Â (S + D|k|²)/c in place: the advective part Â of the explicit
+    terms Ê then enters :func:`phase_update`'s φ̂⁺ as Â/c, outside the
+    stabilised solve (the increment of an explicit transport), instead of
+    Â/(c + S + D|k|²)."""
+    m, ny, nk = explicit_hat.shape
+    inverse = 1.0 / diagonal
+    for j in range(ny):
+        ky2 = ky[j] * ky[j]
+        for i in range(nk):
+            factor = (stabilisation + diffusion * (kx[i] * kx[i] + ky2)) * inverse
+            for f in range(m):
+                explicit_hat[f, j, i] += factor * advection_hat[f, j, i]
+
+
+@_jit
 def phase_update(phi_hat, previous_hat, explicit_hat, current_weight, previous_weight,
                  diagonal, stabilisation, diffusion, kx, ky, scale, kept, scaled):
     """φ̂⁺ = (a φ̂ − b φ̂_prev + Ê)/(c + S + D|k|²) for a stack of fields into

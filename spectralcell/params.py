@@ -287,6 +287,20 @@ class Numerics(_Parameters):
         1: backward Euler for the mechanics; 2: variable-step BDF2
         (second order; ``implicit-pcg`` only, the semi-implicit scheme is
         first order).
+    phase_advection : {"damped", "exact"}
+        How a backward-Euler phase update (the static steps' transport, the
+        semi-implicit scheme, ``time_order = 1``, the first step after a
+        protocol change, runs with a step-limiting force term) transports
+        the phase fields with the material: ``"damped"`` (the default, the
+        seed scheme), the advection inside the stabilised phase solve, which
+        carries the interface only c/(c + S + D k²) of the way (c = 1/Δt;
+        S = 2 × the well depth): 19 % of each step's transport is lost at
+        Δt = 0.01 s and w = 0.5 µm, 52 % at w = 0.25 µm, and never made up;
+        ``"exact"``, the advective increment added outside the stabilised
+        solve, so that the interface moves with the material at any Δt. The
+        BDF2 update stabilises around the extrapolated phase fields, which
+        already carry the transport: it is the same with either
+        (docs/model.md, "The phase fields' transport").
     equilibrium_tolerance : float
         Relative force-balance residual at which a quasi-static run stops.
     cg_tolerance : float
@@ -340,6 +354,10 @@ class Numerics(_Parameters):
     time_order: int = _param(2, "1", 1, 2, integer=True,
                              doc="mechanics time stepping: 1 backward Euler, 2 BDF2 "
                                  "(implicit-pcg)")
+    phase_advection: str = _choice("damped", ("damped", "exact"),
+                                   doc="backward-Euler phase-field transport: damped (inside "
+                                       "the stabilised solve, the seed scheme) or exact "
+                                       "(outside it)")
     equilibrium_tolerance: float = _param(1e-3, "1", 0.0, 1.0, low_open=True,
                                           doc="relative force residual that ends a run")
     cg_tolerance: float = _param(3e-2, "1", 0.0, 1.0, low_open=True,

@@ -119,6 +119,10 @@ def transport(stepper, fields, velocity, substeps: int, dt: float):
                                    cell.well_depth, stepper.stabilisation,
                                    model._gradient_floor, explicit[index])
         explicit_hat = fft.forward(explicit)
+        if stepper.numerics.phase_advection == "exact":
+            from .stepping import undamp_advection
+            undamp_advection(model, stepper.stabilisation, fields, velocity, explicit_hat,
+                             weights[2])
         hats = fft.empty_spectral((2,))
         finite = kernels.phase_update(fields.hats, fields.hats, explicit_hat, *weights,
                                       stepper.stabilisation, cell.diffusion, model._kx,

@@ -464,6 +464,11 @@ class Stepper:
         scheme's weights; returns (ρ⁺, ψ⁺, their rfft2)."""
         scheme, state = work.phase_scheme, work.state
         weights = scheme.phase_weights(dt, state.previous_dt)
+        if self.numerics.phase_advection == "exact" and not work.phase_history:
+            # backward Euler; the BDF2 update stabilises around the
+            # extrapolated phase fields, which already carry the transport
+            undamp_advection(self.model, self.stabilisation, work.fields, work.rate,
+                             trial.explicit_hat, weights[2])
         phi_hats = self._phase_hats(work)
         previous_hats = state.previous_phase_hats if scheme.needs_previous_phases else phi_hats
         phase_hats = self.model.fft.empty_spectral((2,))
@@ -505,6 +510,24 @@ class Stepper:
                 f"the displacement exceeds the domain size {size:g} µm at step "
                 f"{state.step + 1}, t = {state.time + dt:.6g} s; the run is unstable: "
                 "reduce dt or max_phase_change")
+
+
+def undamp_advection(model, stabilisation, fields, velocity, explicit_hat, diagonal):
+    """Move the advection −v·∇φ of ρ and ψ (``fields``, the velocity ``velocity``)
+    out of the stabilised phase solve: ``explicit_hat`` (the explicit terms'
+    spectra, advection included) is corrected in place so that the update
+    adds the advective increment Â/c undamped (``Numerics.phase_advection =
+    "exact"``; docs/model.md, "The phase fields' transport"). Two forward
+    transforms."""
+    fft = model.fft
+    grads = (fields.grad_rho, fields.grad_psi)
+
+    def fill(index, out):
+        kernels.advection(velocity, grads[index], out)
+
+    advection_hat = fft.forward_each(2, fill)
+    kernels.undamp_advection(explicit_hat, advection_hat, diagonal, stabilisation,
+                             model.cell.diffusion, model._kx, model._ky)
 
 
 # the integrate() loop and its History live in spectralcell.integration

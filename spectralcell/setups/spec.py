@@ -115,7 +115,7 @@ def field_parameter(owner, field_name: str, *, name: str | None = None,
 #: (``cg_max_iterations`` keeps its default)
 NUMERICS_FIELDS = ("scheme", "discretisation", "equilibrium_method", "equilibrium_tolerance",
                    "max_phase_change", "adaptive", "error_tolerance", "time_order",
-                   "cg_tolerance", "fft_backend", "fft_threads")
+                   "phase_advection", "cg_tolerance", "fft_backend", "fft_threads")
 
 
 def numerics_parameters(equilibrium_tolerance: float, tolerance_doc: str,
