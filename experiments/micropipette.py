@@ -40,7 +40,8 @@ import time
 
 import spectralcell as sc
 from _reuse import add_common_arguments, finish_arguments, sweep_point
-from spectralcell.plot import _pyplot, pipette_map
+from spectralcell.plot import _pyplot
+from spectralcell.setups.micropipette import pipette_map
 
 logger = logging.getLogger("micropipette")
 

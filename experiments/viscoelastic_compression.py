@@ -36,7 +36,8 @@ import time
 import numpy as np
 import spectralcell as sc
 from _reuse import add_common_arguments, finish_arguments, sweep_point
-from spectralcell.plot import _pyplot, energy_relaxation
+from spectralcell.plot import _pyplot
+from spectralcell.setups.viscoelastic_compression import energy_relaxation
 
 logger = logging.getLogger("viscoelastic_compression")
 
