@@ -289,19 +289,27 @@ def advection(velocity, grad, out):
 
 
 @_jit
-def undamp_advection(explicit_hat, advection_hat, diagonal, stabilisation, diffusion, kx, ky):
-    """Ê += Â (S + D|k|²)/c in place: the advective part Â of the explicit
-    terms Ê then enters :func:`phase_update`'s φ̂⁺ as Â/c, outside the
-    stabilised solve (the increment of an explicit transport), instead of
-    Â/(c + S + D|k|²)."""
+def undamp_advection(explicit_hat, advection_hat, phi_hat, previous_hat, extrapolated_hat,
+                     current_weight, previous_weight, diagonal, stabilisation, diffusion,
+                     kx, ky):
+    """Ê += (S + D|k|²)(φ̂_T − φ̂*) in place, φ̂_T = (a φ̂ − b φ̂_prev + Â)/c the
+    phase fields carried by the advection Â alone (the scheme's own explicit
+    transport), φ̂* those the stabilisation is centred on (the extrapolated
+    fields; φ̂ for backward Euler, where b = 0): :func:`phase_update` then
+    stabilises around φ_T, so that its φ̂⁺ keeps the transport undamped
+    (backward Euler: it gains Â/c instead of Â/(c + S + D|k|²))."""
     m, ny, nk = explicit_hat.shape
     inverse = 1.0 / diagonal
+    history = previous_weight != 0.0
     for j in range(ny):
         ky2 = ky[j] * ky[j]
         for i in range(nk):
-            factor = (stabilisation + diffusion * (kx[i] * kx[i] + ky2)) * inverse
+            factor = stabilisation + diffusion * (kx[i] * kx[i] + ky2)
             for f in range(m):
-                explicit_hat[f, j, i] += factor * advection_hat[f, j, i]
+                carried = current_weight * phi_hat[f, j, i] + advection_hat[f, j, i]
+                if history:
+                    carried -= previous_weight * previous_hat[f, j, i]
+                explicit_hat[f, j, i] += factor * (carried * inverse - extrapolated_hat[f, j, i])
 
 
 @_jit

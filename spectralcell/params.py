@@ -288,18 +288,20 @@ class Numerics(_Parameters):
         (second order; ``implicit-pcg`` only, the semi-implicit scheme is
         first order).
     phase_advection : {"damped", "exact"}
-        How a backward-Euler phase update (the static steps' transport, the
-        semi-implicit scheme, ``time_order = 1``, the first step after a
-        protocol change, runs with a step-limiting force term) transports
-        the phase fields with the material: ``"damped"`` (the default, the
-        seed scheme), the advection inside the stabilised phase solve, which
-        carries the interface only c/(c + S + D k²) of the way (c = 1/Δt;
-        S = 2 × the well depth): 19 % of each step's transport is lost at
-        Δt = 0.01 s and w = 0.5 µm, 52 % at w = 0.25 µm, and never made up;
-        ``"exact"``, the advective increment added outside the stabilised
-        solve, so that the interface moves with the material at any Δt. The
-        BDF2 update stabilises around the extrapolated phase fields, which
-        already carry the transport: it is the same with either
+        How the phase update transports the phase fields with the material:
+        ``"damped"`` (the default, the seed scheme), the advection inside
+        the stabilised phase solve, which damps the transport's departure
+        from the fields it is centred on: backward Euler (the static steps'
+        transport, the semi-implicit scheme, ``time_order = 1``) carries
+        the interface only c/(c + S + D k²) of the way (c = 1/Δt, S = 2 ×
+        the well depth: 19 % of each step's transport lost at Δt = 0.01 s
+        and w = 0.5 µm, 52 % at 0.25 µm), BDF2 loses what its extrapolation
+        misses; so the equilibrium a run reaches moves with Δt (0.4–1 % in
+        the plates' forces). ``"exact"``: the stabilisation centred on the
+        fields the advection alone gives, so that the interface moves with
+        the material and the equilibrium no longer depends on Δt (to
+        0.03 %); it also takes away the damping of the interface's
+        feedback on the mechanics, which then wants shorter steps
         (docs/model.md, "The phase fields' transport").
     equilibrium_tolerance : float
         Relative force-balance residual at which a quasi-static run stops.
@@ -355,9 +357,8 @@ class Numerics(_Parameters):
                              doc="mechanics time stepping: 1 backward Euler, 2 BDF2 "
                                  "(implicit-pcg)")
     phase_advection: str = _choice("damped", ("damped", "exact"),
-                                   doc="backward-Euler phase-field transport: damped (inside "
-                                       "the stabilised solve, the seed scheme) or exact "
-                                       "(outside it)")
+                                   doc="phase-field transport: damped (inside the stabilised "
+                                       "solve, the seed scheme) or exact (undamped)")
     equilibrium_tolerance: float = _param(1e-3, "1", 0.0, 1.0, low_open=True,
                                           doc="relative force residual that ends a run")
     cg_tolerance: float = _param(3e-2, "1", 0.0, 1.0, low_open=True,

@@ -122,7 +122,7 @@ def transport(stepper, fields, velocity, substeps: int, dt: float):
         if stepper.numerics.phase_advection == "exact":
             from .stepping import undamp_advection
             undamp_advection(model, stepper.stabilisation, fields, velocity, explicit_hat,
-                             weights[2])
+                             weights, fields.hats, fields.hats)
         hats = fft.empty_spectral((2,))
         finite = kernels.phase_update(fields.hats, fields.hats, explicit_hat, *weights,
                                       stepper.stabilisation, cell.diffusion, model._kx,

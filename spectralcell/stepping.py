@@ -464,13 +464,11 @@ class Stepper:
         scheme's weights; returns (ρ⁺, ψ⁺, their rfft2)."""
         scheme, state = work.phase_scheme, work.state
         weights = scheme.phase_weights(dt, state.previous_dt)
-        if self.numerics.phase_advection == "exact" and not work.phase_history:
-            # backward Euler; the BDF2 update stabilises around the
-            # extrapolated phase fields, which already carry the transport
-            undamp_advection(self.model, self.stabilisation, work.fields, work.rate,
-                             trial.explicit_hat, weights[2])
         phi_hats = self._phase_hats(work)
         previous_hats = state.previous_phase_hats if scheme.needs_previous_phases else phi_hats
+        if self.numerics.phase_advection == "exact":
+            undamp_advection(self.model, self.stabilisation, work.fields, work.rate,
+                             trial.explicit_hat, weights, phi_hats, previous_hats)
         phase_hats = self.model.fft.empty_spectral((2,))
         update = partial(self._update_phase, work, trial.explicit_hat, weights, phi_hats,
                          previous_hats, phase_hats)
@@ -512,13 +510,17 @@ class Stepper:
                 "reduce dt or max_phase_change")
 
 
-def undamp_advection(model, stabilisation, fields, velocity, explicit_hat, diagonal):
-    """Move the advection −v·∇φ of ρ and ψ (``fields``, the velocity ``velocity``)
-    out of the stabilised phase solve: ``explicit_hat`` (the explicit terms'
-    spectra, advection included) is corrected in place so that the update
-    adds the advective increment Â/c undamped (``Numerics.phase_advection =
-    "exact"``; docs/model.md, "The phase fields' transport"). Two forward
-    transforms."""
+def undamp_advection(model, stabilisation, fields, velocity, explicit_hat, weights, phi_hats,
+                     previous_hats):
+    """Centre the phase update's stabilisation on the phase fields carried by
+    the advection (``Numerics.phase_advection = "exact"``; docs/model.md,
+    "The phase fields' transport"): ``explicit_hat`` (the explicit terms'
+    spectra, the advection −v·∇φ of ``fields`` by ``velocity`` included) is
+    corrected in place (:func:`~spectralcell.kernels.undamp_advection`);
+    ``weights`` are the scheme's (a, b, c), ``phi_hats`` and
+    ``previous_hats`` the spectra of the step's start and of the step
+    before, ``fields.hats`` those the explicit terms were evaluated on. Two
+    forward transforms."""
     fft = model.fft
     grads = (fields.grad_rho, fields.grad_psi)
 
@@ -526,8 +528,10 @@ def undamp_advection(model, stabilisation, fields, velocity, explicit_hat, diago
         kernels.advection(velocity, grads[index], out)
 
     advection_hat = fft.forward_each(2, fill)
-    kernels.undamp_advection(explicit_hat, advection_hat, diagonal, stabilisation,
-                             model.cell.diffusion, model._kx, model._ky)
+    current, previous, diagonal = weights
+    kernels.undamp_advection(explicit_hat, advection_hat, phi_hats, previous_hats, fields.hats,
+                             current, previous, diagonal, stabilisation, model.cell.diffusion,
+                             model._kx, model._ky)
 
 
 # the integrate() loop and its History live in spectralcell.integration

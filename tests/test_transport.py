@@ -1,6 +1,7 @@
 """The phase fields' transport with the material (docs/model.md, "The phase
 fields' transport"): a backward-Euler phase update with the advection inside
-the stabilised solve carries the interface only c/(c + S + D k²) of the way;
+the stabilised solve carries the interface only c/(c + S + D k²) of the way,
+and the equilibrium a march reaches moves with its step;
 ``Numerics.phase_advection = "exact"`` carries it all the way."""
 
 import numpy as np
@@ -48,20 +49,21 @@ def test_exact_advection_moves_the_interface_with_the_material(dt):
     assert 1 - damped / SPEED == pytest.approx(loss, rel=0.1)
 
 
-def test_first_order_march_agrees_with_bdf2_with_exact_advection():
-    """The disk of set-up 1a marched to equilibrium: with backward Euler
-    (``time_order = 1``) the damped transport leaves the cell's edge r_C
-    where the BDF2 march (whose update stabilises around the extrapolated
-    fields, the transport included) does not; exact advection brings the
-    two together (measured at 256² with R_C = 12.5 µm: 11.456, 11.414 and
-    11.412 µm). Here the same at half the size (w = 0.5 µm, R_C = 6.25 µm,
-    128² over 25 µm)."""
+def test_exact_advection_makes_the_equilibrium_independent_of_the_step():
+    """Set-up 1a's disk ((10, 0.75), w = 0.5 µm, at half size: R_C = 6.25 µm,
+    128² over 25 µm) marched to equilibrium with steps up to 0.01 and
+    0.001 s: with the damped transport r_C moves by 0.010 µm between the two
+    (the BDF2 update loses what its extrapolation misses), with the exact
+    one by 0.0008 µm (measured: 5.5559 / 5.5659 and 5.5675 / 5.5667 µm)."""
     base = dict(grid=128, domain_size=25.0, cell_radius=6.25, interface_width=0.5,
                 stiffness_ratio=10.0, nucleus_radius_ratio=0.75, equilibrium_tolerance=1e-4)
-    radii = {}
-    for name, extra in {"bdf2": {}, "damped": dict(time_order=1),
-                        "exact": dict(time_order=1, phase_advection="exact")}.items():
-        ds = sc.setups.adhered_disk(**base, **extra).execute(progress=False)
-        radii[name] = float(ds.equilibrium_cell_radius)
-    # measured here: 5.5559 (BDF2), 5.5694 (damped), 5.5586 µm (exact)
-    assert abs(radii["exact"] - radii["bdf2"]) < abs(radii["damped"] - radii["bdf2"]) / 3
+    radius = {}
+    for advection in ("damped", "exact"):
+        for dt in (0.01, 0.001):
+            ds = sc.setups.adhered_disk(**base, dt=dt, phase_advection=advection).execute(
+                progress=False)
+            radius[advection, dt] = float(ds.equilibrium_cell_radius)
+    damped = abs(radius["damped", 0.01] - radius["damped", 0.001])
+    exact = abs(radius["exact", 0.01] - radius["exact", 0.001])
+    assert damped > 0.006
+    assert exact < 0.002
