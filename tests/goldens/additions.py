@@ -37,6 +37,9 @@ PARAMETERS: dict[str, tuple] = {
     "setup.discretisation": ("fourier", "issue 18"),
     "numerics.equilibrium_method": ("march", "issue 18"),
     "setup.equilibrium_method": ("march", "issue 18"),
+    # the phase fields' transport (docs/model.md, "The phase fields' transport")
+    "numerics.phase_advection": ("damped", "issue 18"),
+    "setup.phase_advection": ("damped", "issue 18"),
     # the interface model of every set-up and of its Cell (the seed formulation)
     "setup.interface_model": ("seed", "issue 19"),
     "cell.interface_model": ("seed", "issue 19"),
