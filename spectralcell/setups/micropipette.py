@@ -103,8 +103,9 @@ PARAMETERS = table(
     Parameter("domain_size", 64.0, "µm", 0.0, None, low_open=True,
               doc="side of the domain (r from −L/2 to L/2 mirrored, z from −L/2 to L/2)"),
     # 128 points over 64 µm (Δ = 0.5 µm) hold w = 1 µm: `spectralcell run
-    # micropipette` takes ~45 s on two cores; the model's w = 0.5 µm needs
-    # grid = 256 (~4.5 min; ΔL_p within 1 %, docs/validation.md)
+    # micropipette` takes ~25 s on one core; the model's w = 0.5 µm needs
+    # grid = 256 (~2.5 min with the rotated stencil, the axial default;
+    # benchmarks/README.md)
     Parameter("grid", 128, "1", 16, 8192, integer=True,
               doc="grid points per side (with interface_width = 0.5, the model: 256)"),
     field_parameter(Cell, "interface_width", default=1.0,
