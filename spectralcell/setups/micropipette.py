@@ -116,8 +116,13 @@ PARAMETERS = table(
               doc="time after the suction starts of the 'during' snapshot (0: none)"),
     Parameter("aspirate_duration", 20.0, "s", 0.0, None, low_open=True,
               doc="longest time of the aspiration (ends at equilibrium)"),
+    # the error control compares each increment with the last one: inner
+    # solves to the usual 3·10⁻² leave a noise at the level of its 3·10⁻⁵,
+    # which rejected 1 795 of 2 769 steps at 128²; to 10⁻³, 9, and the run is
+    # 1.7 times faster (ΔL_p within 0.04 %)
     *numerics_parameters(1e-3, "relative force residual that ends the relax and the "
-                               "aspiration", error_tolerance=3e-5, dt=0.01),
+                               "aspiration", error_tolerance=3e-5, cg_tolerance=1e-3,
+                         dt=0.01),
 )
 
 

@@ -48,7 +48,8 @@ CASES = {
         release_duration=0.1)),
     "micropipette": ("micropipette", dict(
         grid=80, domain_size=40.0, cell_radius=10.0, interface_width=1.0, bead_radius=3.0,
-        error_tolerance=0.0, pressure_ratio=0.1)),
+        # the inner solve of the golden (the set-up's default until session 12)
+        error_tolerance=0.0, pressure_ratio=0.1, cg_tolerance=3e-2)),
 }
 
 #: the interrupted run: streamed with a checkpoint every 3 steps, stopped by a
