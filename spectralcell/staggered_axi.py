@@ -392,7 +392,7 @@ class _Cached:
 
     #: references kept at once (the semi-implicit scheme's exact masses
     #: and the preconditioner's rounded ones)
-    keep = 4
+    keep = 6
 
     def __init__(self, model):
         grid = model.grid
@@ -422,8 +422,11 @@ def cached(model) -> _Cached:
     return value
 
 
-#: step of log2(m) between the preconditioner's reference masses
-MASS_STEP = 0.25
+#: step of log2(m) between the preconditioner's reference masses: one octave
+#: (with 0.25, half the steps of an adaptive plate run at 256² assembled a new
+#: reference, 271 in 525 steps, 42 ms each at 512²; with 1.0 and six kept, 39,
+#: at 3.50 CG iterations per step against 3.70)
+MASS_STEP = 1.0
 
 
 def preconditioner_mass(mass: float, floor: float) -> float:
