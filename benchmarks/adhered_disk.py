@@ -47,6 +47,7 @@ import spectralcell as sc  # noqa: E402
 from spectralcell import diagnostics  # noqa: E402
 from spectralcell.runner import static_steps  # noqa: E402
 from spectralcell.stepping import integrate  # noqa: E402
+from _timing import FFTUnit  # noqa: E402
 
 
 def time_call(function, repeats=7, number=None):
@@ -105,30 +106,15 @@ def main(argv=None):
     run = sc.setups.adhered_disk(**settings)
     model, stepper = run.model, run.stepper
     grid = model.grid
-    rng = np.random.default_rng(0)
     # A step transforms fields that are not in cache: time one FFT the same
-    # way, cycling through a pool of distinct fields larger than the caches;
-    # the in-cache time of one repeated field is reported too.
-    pool = [rng.standard_normal(grid.shape) for _ in range(max(4, (64 << 20) // (8 * grid.shape[0] * grid.shape[1])))]
-    spectra = [model.fft.forward(a) for a in pool]  # also plans both directions
-    model.fft.inverse(spectra[0])
-    cycle = iter(range(10 ** 9))
-    # The machines are shared and their speed drifts by tens of per cent
-    # within minutes: FFTs are timed again every few steps during the run
-    # and the median is the unit, so that step and FFT see the same machine.
-    forward_samples, inverse_samples = [], []
-
-    def sample_ffts(count=8):
-        for samples, call, source in ((forward_samples, model.fft.forward, pool),
-                                      (inverse_samples, model.fft.inverse, spectra)):
-            start = time.perf_counter()
-            for _ in range(count):
-                call(source[next(cycle) % len(source)])
-            samples.append((time.perf_counter() - start) / count)
-
-    for _ in range(5):
-        sample_ffts()
-    fft_in_cache = time_call(lambda: model.fft.forward(pool[0]))
+    # way (_timing.FFTUnit); the in-cache time of one repeated field is
+    # reported too. The machines are shared and their speed drifts by tens
+    # of per cent within minutes: FFTs are timed again every few steps during
+    # the run and the median is the unit, so that step and FFT see the same
+    # machine.
+    unit = FFTUnit(model)
+    unit.sample(repeats=5)
+    fft_in_cache = time_call(lambda: model.fft.forward(unit.pool[0]))
 
     walls, edges = [], []
     last = [time.perf_counter()]
@@ -138,17 +124,15 @@ def main(argv=None):
         walls.append(now - last[0])
         edges.append(diagnostics.edge_displacement(state.rho, state.displacement, grid))
         if len(walls) % 5 == 0:
-            sample_ffts()
+            unit.sample()
         last[0] = time.perf_counter()
 
     last[0] = time.perf_counter()
     state, history = integrate(stepper, run.state, run.t_end, until_equilibrium=True,
                                progress=False, callback=callback,
                                static=static_steps(run.stage_list()[0], stepper))
-    for _ in range(5):
-        sample_ffts()
-    fft_seconds = float(np.median(forward_samples))
-    inverse_seconds = float(np.median(inverse_samples))
+    unit.sample(repeats=5)
+    fft_seconds, inverse_seconds = unit.seconds, unit.inverse_seconds
     edges = np.asarray(edges)
     final = edges[-1]
     inside = np.abs(edges / final - 1.0) <= 1e-3
@@ -164,7 +148,7 @@ def main(argv=None):
         "equilibrium_method": stepper.numerics.equilibrium_method,
         "dt_max": args.dt, "fft_backend": model.fft.backend, "threads": args.threads,
         "fft_ms": 1e3 * fft_seconds,
-        "fft_ms_spread": [1e3 * float(np.percentile(forward_samples, q)) for q in (10, 90)],
+        "fft_ms_spread": [1e3 * float(np.percentile(unit.forward_samples, q)) for q in (10, 90)],
         "fft_ms_in_cache": 1e3 * fft_in_cache,
         "inverse_fft_ms": 1e3 * inverse_seconds,
         "ms_per_step": ms_per_step,
@@ -194,6 +178,7 @@ def main(argv=None):
         mass = model.cell.friction / args.dt
         r0, _, _ = model.force_residual(state.displacement, model.fft.forward(state.displacement),
                                         fields, mechanics)
+        rng = np.random.default_rng(0)
         r0 = r0 + 1e-3 * np.abs(r0).max() * rng.standard_normal(r0.shape)
 
         def capped(n):

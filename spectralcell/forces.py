@@ -11,9 +11,7 @@ A term contributes to F_tot = F − γ(1 − h(ρ)) u in one or both of two ways
 
 Either may return ``None``. ``fields`` is a :class:`spectralcell.model.Fields`
 (phase fields, their interpolations and gradients at the current step, and
-the model's geometry and grid).
-Later set-ups add terms (obstacles, tension, suction, bead adhesion) without
-touching the model.
+the model's geometry and grid). New terms need no change to the model.
 """
 
 from __future__ import annotations
@@ -33,14 +31,16 @@ def _unit_field(name: str, field) -> np.ndarray:
     return field
 
 
+def interface_gradient(fields):
+    """∇h(ρ) = h'(ρ)∇ρ = 6ρ(1 − ρ)∇ρ, 1/µm, shape ``(2, ny, nx)``."""
+    return 6.0 * fields.rho * (1.0 - fields.rho) * fields.grad_rho
+
+
 def interface_direction(fields, saturation: float):
     """∇h(ρ)/f(h(ρ)) with f(q) = sqrt(1 + ϵ|∇q|²) (docs/model.md, "Fields
-    and helper functions"), 1/µm, shape
-    ``(2, ny, nx)``: the inward normal of the cell weighted by its interface,
-    with the saturation that keeps it bounded on steep fronts."""
-    rho = fields.rho
-    dh = 6.0 * rho * (1.0 - rho)
-    gradient = dh * fields.grad_rho
+    and helper functions"), 1/µm, shape ``(2, ny, nx)``: the inward normal
+    of the cell weighted by its interface, bounded on steep fronts."""
+    gradient = interface_gradient(fields)
     return gradient / np.sqrt(1.0 + saturation * (gradient[0] ** 2 + gradient[1] ** 2))
 
 
@@ -70,10 +70,7 @@ class ForceTerm:
 
     #: the formula of :meth:`step_limit`, for the message that it limits the step
     step_limit_rule = ""
-    #: whether the phase fields' BDF2 update (its extrapolated shape) stays
-    #: stable at this term's :meth:`step_limit`; where not, a finite limit
-    #: keeps the phase update first order
-    #: (:meth:`spectralcell.model.Model.phase_history_allowed`)
+    #: BDF2 phase update stable at a finite limit (Model.phase_history_allowed)
     stable_with_phase_history = False
 
     def at_time(self, time: float) -> None:
@@ -274,24 +271,22 @@ class Plates(Obstacle):
 
     #: the constant C of :meth:`step_limit` (measured: see there)
     step_constant = 750.0
-    step_limit_rule = "C ξE_C e²/α², C = 750"
     # measured with the BDF2 phase update (the set-up's default coupling)
     stable_with_phase_history = True
 
+    @property
+    def step_limit_rule(self):
+        return f"C ξE_C e²/α², C = {self.step_constant:g}"
+
     def step_limit(self, cell, grid):
-        """The excluded-volume force acts through ρ, which a step moves only
-        after the mechanics: it is explicit in time, and the contact's
-        stiffness per area, k_A ∼ α/e (the force rises across the plate's
-        edge of width e), feeds back with one step's lag. An implicit step
-        damps a surface mode of wavelength λ by ξλ/Δt + E_C/λ per area, at
-        least 2 sqrt(ξE_C/Δt); the feedback is stable while that exceeds
-        k_A/2, so Δt < C ξ E_C e²/α². C = 750 is measured: plates on the
-        homogeneous sphere (rotated stencil, E_C = 1 kPa, α = 6 kPa) stalled
-        at a residual of 4–5·10⁻³ with Δt = 0.004 s at w = 0.25 µm and
-        Δt = 0.02 s at w = 0.5 µm, ran at 0.002 s and 0.01 s; a stiffer cell
-        (E_C × 4) or a softer contact (α / 2) ran at 0.02 s at w = 0.5 µm.
-        The limit is 0.0104 s at w = 0.5 µm, 0.0026 s at w = 0.25 µm (ξ =
-        0.004 nN·s/µm⁴)."""
+        """The force acts through ρ, which a step moves only after the
+        mechanics: the contact's stiffness per area, k_A ∼ α/e (the force
+        rises across the plate's edge of width e), feeds back with one
+        step's lag. An implicit step damps a surface mode of wavelength λ by
+        ξλ/Δt + E_C/λ per area, at least 2 sqrt(ξE_C/Δt): stable while that
+        exceeds k_A/2, Δt < C ξ E_C e²/α². C = 750 is measured (docs/model.md,
+        "Stability limit of the plates"): 0.0104 s at w = 0.5 µm, 0.0026 s
+        at w = 0.25 µm (ξ = 0.004 nN·s/µm⁴, E_C = 1 kPa, α = 6 kPa)."""
         if self.strength == 0.0:
             return float("inf")
         return (self.step_constant * cell.friction * cell.cytoplasm.youngs_modulus
@@ -373,8 +368,7 @@ class SurfacePlates(Plates):
     Parameters
     ----------
     grid, half_gap, edge_width
-        As :class:`Plates` (φ_o is kept for the start's overlap test and
-        the drawings; the force does not use it).
+        As :class:`Plates` (φ_o only for the start's test and drawings).
     stiffness : float
         k, the penalty per overlap, kPa/µm (= nN/µm³; > 0).
     interface_width : float
@@ -405,11 +399,10 @@ class SurfacePlates(Plates):
         return self._side * surface_height - self.half_gap
 
     def force(self, fields):
-        gx, gy = fields.grad_rho
-        rho = fields.rho
-        weight = 6.0 * rho * (1.0 - rho) * np.sqrt(gx * gx + gy * gy)
+        gx, gy = interface_gradient(fields)
+        weight = np.sqrt(gx * gx + gy * gy)
         pressure = self.strength * np.maximum(self.overlap(fields), 0.0)
-        out = np.zeros((2,) + rho.shape)
+        out = np.zeros((2,) + weight.shape)
         out[1] = -self._side * pressure * weight
         return out
 
@@ -421,12 +414,10 @@ class SurfacePlates(Plates):
     step_limit_rule = "1.5 ξw/(0.75k)"
 
     def step_limit(self, cell, grid):
-        """The penalty acts through ρ, which the step moves only after the
-        mechanics: explicit in time. Its stiffness per volume peaks at
-        k·max|∇h(ρ)| = 0.75 k/w, which the friction relaxes in τ = ξw/(0.75k);
-        lagged by one step the feedback is stable for Δt < 2τ (measured on
-        the cylinder: Δt ≈ 2τ stalled the plate steps at a residual of 10⁻²);
-        the step is limited to 1.5 τ."""
+        """Explicit, as :meth:`Plates.step_limit`: the stiffness per volume
+        peaks at 0.75 k/w, relaxed by the friction in τ = ξw/(0.75k); lagged
+        by one step the feedback is stable for Δt < 2τ (measured on the
+        cylinder); the step is limited to 1.5 τ."""
         return self.step_safety * cell.friction * self.interface_width / (0.75 * self.strength)
 
     def to_attrs(self):
@@ -567,12 +558,9 @@ class BeadAdhesion(ForceTerm):
     displacement (it resists motion of the contact) and the implicit
     operator (mass + K − ∇·C:∇) stays symmetric positive definite.
 
-    Units: Y_b in nN/µm² (the phase-field form of an adhesion energy per
-    area), each gradient in
-    1/µm, so K is in nN/µm⁴ and K u in nN/µm³, the force density of axial
-    symmetry and plane strain. Its integral ∫K dV across a flat contact of
-    area A is about Y_b A times the overlap ∫(−φ_b'h') ds of the two
-    profiles (1/µm).
+    Units: Y_b in nN/µm² (an adhesion energy per area), each gradient in
+    1/µm: K in nN/µm⁴, K u in nN/µm³. Across a flat contact of area A, ∫K dV
+    ≈ Y_b A ∫(−φ_b'h') ds, the overlap of the two profiles (1/µm).
 
     Parameters
     ----------
