@@ -370,3 +370,79 @@ class FFTEngine:
         if normalise:
             out *= self.inverse_scale
         return out
+
+
+class ColumnTransforms:
+    """Real transforms along axis 1 (the grid's columns) of a ``(count, ny,
+    nx)`` stack: the transforms along z of the axisymmetric preconditioner
+    (``spectralcell.staggered_axi``).
+
+    Parameters
+    ----------
+    engine : FFTEngine
+        Its shape ``(ny, nx)``, back end, threads and planner effort.
+    count : int
+        Fields in a stack.
+
+    Notes
+    -----
+    With pyfftw the stack is copied into a buffer whose rows are ``pad``
+    values longer than ``nx``: with a power-of-two row length the strided
+    column transforms hit the same cache sets (at 512², FFTW's planned
+    transforms of two fields took 4.8 ms forward and 6.6 ms back on such a
+    stack, 1.0 and 1.5 ms on the padded one; scipy's strided ones 3 and 4 ms).
+    :meth:`forward` returns a view of the spectral buffer, valid until the
+    next call; :meth:`inverse` transforms that buffer back into a new array.
+    The engine's counters are the caller's to advance (a column transform
+    of two fields does about the work of one 2D transform of one).
+    """
+
+    #: extra values per row of the padded buffers
+    pad = 8
+
+    def __init__(self, engine: FFTEngine, count: int):
+        self.engine, self.count = engine, int(count)
+        ny, nx = engine.shape
+        self.shape, self.spectral_shape = (self.count, ny, nx), (self.count, ny // 2 + 1, nx)
+        self._spectral = None
+        if engine.backend != "pyfftw":
+            return
+        width = nx + self.pad
+        with _plan_lock:
+            _load_wisdom_file()
+            self._real = pyfftw.empty_aligned((self.count, ny, width), dtype="float64")[..., :nx]
+            self._spectral = pyfftw.empty_aligned((self.count, ny // 2 + 1, width),
+                                                  dtype="complex128")[..., :nx]
+            self._forward = pyfftw.FFTW(self._real, self._spectral, axes=(1,),
+                                        direction="FFTW_FORWARD", flags=(engine.planner_effort,),
+                                        threads=engine.threads)
+            self._inverse = pyfftw.FFTW(self._spectral, self._real, axes=(1,),
+                                        direction="FFTW_BACKWARD",
+                                        flags=(engine.planner_effort, "FFTW_DESTROY_INPUT"),
+                                        threads=engine.threads)
+            _save_wisdom_file()
+
+    def forward(self, stack: np.ndarray) -> np.ndarray:
+        """The unnormalised rfft of ``stack`` along axis 1, shape ``(count,
+        ny//2+1, nx)``: a view of the internal buffer."""
+        if stack.shape != self.shape:
+            raise ValueError(f"stack shape {stack.shape} is not {self.shape}")
+        if self.engine.backend != "pyfftw":
+            self._spectral = scipy.fft.rfft(stack, axis=1, workers=self.engine.threads)
+            return self._spectral
+        np.copyto(self._real, stack)
+        self._forward.execute()
+        return self._spectral
+
+    def inverse(self) -> np.ndarray:
+        """The normalised irfft along axis 1 of the spectral buffer (its
+        contents are then undefined): a new ``(count, ny, nx)`` array."""
+        ny = self.shape[1]
+        if self.engine.backend != "pyfftw":
+            return scipy.fft.irfft(self._spectral, ny, axis=1, workers=self.engine.threads,
+                                   overwrite_x=True)
+        self._inverse.execute()
+        out = np.empty(self.shape)
+        np.multiply(self._real, 1.0 / ny, out=out)
+        return out
+

@@ -53,9 +53,9 @@ from __future__ import annotations
 import math
 
 import numpy as np
-import scipy.fft
 
 from . import kernels
+from .fft import ColumnTransforms
 from .kernels import _jit
 
 
@@ -374,11 +374,12 @@ class AxisymmetricReference:
 
     def solve(self, vector):
         """A0⁻¹ v of a real ``(2, ny, nx)`` v (a new array)."""
-        vector_hat = scipy.fft.rfft(vector, axis=1, workers=1)
+        columns = cached(self.model).columns
+        vector_hat = columns.forward(vector)
         _chain_solve(self.inverse, self.upper, vector_hat, self.order)
         self.model.fft.forward_count += 1
         self.model.fft.inverse_count += 1
-        return scipy.fft.irfft(vector_hat, self.ny, axis=1, workers=1)
+        return columns.inverse()
 
 
 # -- what a model keeps --------------------------------------------------------
@@ -403,6 +404,8 @@ class _Cached:
             np.broadcast_to(self.point_weight_line, grid.shape))
         self.inverse_point_weight = 1.0 / self.point_weight
         self.references = {}
+        #: the references' transforms along z (:class:`~spectralcell.fft.ColumnTransforms`)
+        self.columns = ColumnTransforms(model.fft, 2)
 
     def reference(self, model, lam0, mu0, mass0):
         """The :class:`AxisymmetricReference` of (λ0, μ0, m0), made on first use."""

@@ -433,3 +433,23 @@ def test_engine_counts_its_transforms(backend):
     assert engine.counts() == (0, 0)
     engine.forward(np.zeros((32, 48)))
     assert engine.counts() == (1, 0)
+
+
+@pytest.mark.parametrize("backend", BACKENDS)
+@pytest.mark.parametrize("shape", [(64, 64), (48, 80), (36, 45)])
+def test_column_transforms_match_numpy(backend, shape):
+    # the transforms along z of the axisymmetric preconditioner: numpy's
+    # rfft along axis 1 of a stack, and back (on a padded buffer with pyfftw)
+    columns = sfft.ColumnTransforms(FFTEngine(shape, backend=backend), 2)
+    stack = random_field((2,) + shape, seed=5)
+    kept = stack.copy()
+    spectrum = columns.forward(stack)
+    assert spectrum.shape == (2, shape[0] // 2 + 1, shape[1])
+    assert rel_err(spectrum, np.fft.rfft(stack, axis=1)) < RTOL
+    np.testing.assert_array_equal(stack, kept)
+    spectrum *= 2.0  # the caller works on the buffer in place
+    back = columns.inverse()
+    assert rel_err(back, 2.0 * stack) < RTOL
+    assert not np.shares_memory(back, columns.forward(stack))
+    with pytest.raises(ValueError, match="stack shape"):
+        columns.forward(stack[:1])
