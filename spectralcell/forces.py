@@ -270,7 +270,7 @@ class Plates(Obstacle):
         return shapes.tanh_profile(self._distance - half_gap, self.edge_width)
 
     #: the constant C of :meth:`step_limit` (measured: see there)
-    step_constant = 750.0
+    step_constant = 500.0
     # measured with the BDF2 phase update (the set-up's default coupling)
     stable_with_phase_history = True
 
@@ -284,8 +284,8 @@ class Plates(Obstacle):
         rises across the plate's edge of width e), feeds back with one
         step's lag. An implicit step damps a surface mode of wavelength λ by
         ξλ/Δt + E_C/λ per area, at least 2 sqrt(ξE_C/Δt): stable while that
-        exceeds k_A/2, Δt < C ξ E_C e²/α². C = 750 is measured (docs/model.md,
-        "Stability limit of the plates"): 0.0104 s at w = 0.5 µm, 0.0026 s
+        exceeds k_A/2, Δt < C ξ E_C e²/α². C = 500 is measured (docs/model.md,
+        "Stability limit of the plates"): 0.0069 s at w = 0.5 µm, 0.0017 s
         at w = 0.25 µm (ξ = 0.004 nN·s/µm⁴, E_C = 1 kPa, α = 6 kPa)."""
         if self.strength == 0.0:
             return float("inf")

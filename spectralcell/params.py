@@ -305,6 +305,17 @@ class Numerics(_Parameters):
         (docs/model.md, "The phase fields' transport").
     equilibrium_tolerance : float
         Relative force-balance residual at which a quasi-static run stops.
+    equilibrium_speed_floor : float
+        µm/s (≥ 0). The equilibrium residual is the force imbalance ‖ρ r‖
+        relative to the drive ‖ρ b‖ (the cell's speed against the speed the
+        drive alone would give it); the drive is taken at least ξ × this
+        speed (ρ-weighted RMS), as scipy's solvers take max(rtol‖b‖, atol).
+        0 (the default): the drive alone. Where a stage's drive all but
+        vanishes (plates off the cell, touching it only with the tails of
+        both edges) the relative test asks for a stillness the diffuse
+        contact's creep never reaches; with the floor such a stage ends
+        once the cell moves slower than ``equilibrium_tolerance`` × this
+        (docs/model.md, "The equilibrium test").
     cg_tolerance : float
         Relative residual of the inner CG solve (``implicit-pcg``).
     cg_max_iterations : int
@@ -361,6 +372,9 @@ class Numerics(_Parameters):
                                        "solve, the seed scheme) or exact (undamped)")
     equilibrium_tolerance: float = _param(1e-3, "1", 0.0, 1.0, low_open=True,
                                           doc="relative force residual that ends a run")
+    equilibrium_speed_floor: float = _param(0.0, units.VELOCITY, 0.0, None,
+                                            doc="the drive of the equilibrium residual is "
+                                                "taken at least ξ × this (0: the drive alone)")
     cg_tolerance: float = _param(3e-2, "1", 0.0, 1.0, low_open=True,
                                  doc="implicit-pcg: each step's inner solve stops at this "
                                      "fraction of its initial residual")

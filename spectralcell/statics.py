@@ -70,8 +70,8 @@ def static_step(stepper, state, dt_limit=None):
     mechanics = model.mechanics(fields)
     u_hat = state.displacement_hat if state.displacement_hat is not None else fft.forward(
         state.displacement)
-    r0, residual_sq, drive_sq = model.force_residual(state.displacement, u_hat, fields,
-                                                     mechanics)
+    r0, residual_sq, drive_sq = stepper.force_residual(state.displacement, u_hat, fields,
+                                                       mechanics)
     residual = stepper._relative(residual_sq, drive_sq)
     if residual <= numerics.equilibrium_tolerance:
         return state, StepInfo(0.0, residual, 0.0, ffts=fft.transform_count - counted)

@@ -60,7 +60,11 @@ at most 2× towards ``Numerics.dt``. With this, runs at Δt = 10⁻³ s and
 
 The equilibrium residual is ‖ρ r₀‖₂ / ‖ρ b‖₂ with b the driving force
 density (active stress and explicit forces): the force imbalance in the
-cell relative to what drives it. Quasi-static runs end when it is below
+cell relative to what drives it. With ``Numerics.equilibrium_speed_floor``
+v_f > 0 the denominator is at least ξ v_f ‖ρ‖₂ (as scipy's solvers take
+max(rtol‖b‖, atol)): a stage whose drive all but vanishes (the plates
+before they touch the cell) is at equilibrium once the cell's ρ-weighted
+RMS speed is below ``equilibrium_tolerance`` × v_f. Quasi-static runs end when it is below
 ``Numerics.equilibrium_tolerance``, measured at the start of a step or,
 with an inner solve, after its mechanics: there the imbalance at the new
 displacement is ξ u̇⁺ (plus what the inner solve left), which measures how
@@ -290,9 +294,23 @@ class Stepper:
         model.set_time(state.time)
         fields = model.fields(state.rho, state.psi)
         mechanics = model.mechanics(fields)
-        _, residual_sq, drive_sq = model.force_residual(
+        _, residual_sq, drive_sq = self.force_residual(
             state.displacement, model.fft.forward(state.displacement), fields, mechanics)
         return self._relative(residual_sq, drive_sq)
+
+    def force_residual(self, displacement, displacement_hat, fields, mechanics):
+        """:meth:`Model.force_residual <spectralcell.model.Model.force_residual>`
+        with the drive's norm raised to at least ξ v_f ‖ρ‖, v_f =
+        ``Numerics.equilibrium_speed_floor``: where the forces that drive a
+        stage vanish, the relative residual measures the cell's speed
+        against v_f (see the module docs)."""
+        residual, residual_sq, drive_sq = self.model.force_residual(
+            displacement, displacement_hat, fields, mechanics)
+        speed = self.numerics.equilibrium_speed_floor
+        if speed > 0.0:
+            floor = self.model.cell.friction * speed
+            drive_sq = max(drive_sq, floor * floor * float(np.vdot(fields.rho, fields.rho)))
+        return residual, residual_sq, drive_sq
 
     @staticmethod
     def _relative(residual_sq, drive_sq):
@@ -385,7 +403,7 @@ class Stepper:
         else:
             work.fields = model.fields(state.rho, state.psi, work.current_hats)
         work.mechanics = model.mechanics(work.fields)
-        work.r0, residual_sq, work.drive_sq = model.force_residual(
+        work.r0, residual_sq, work.drive_sq = self.force_residual(
             state.displacement, work.u_hat, work.fields, work.mechanics)
         work.residual = self._relative(residual_sq, work.drive_sq)
 

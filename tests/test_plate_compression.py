@@ -220,7 +220,7 @@ def test_plates_step_limit_keeps_the_plate_steps_converging(constant, converges,
     """The excluded-volume force is explicit: its lagged feedback stalls a
     plate step (a residual that never falls below the tolerance) when Δt
     exceeds about C ξE_C e²/α². A stiff contact (α = 24 kPa, w = 0.8 µm, e =
-    0.57 µm: limit 1.7·10⁻³ s) with dt = 0.03 s: with the limit both plate
+    0.57 µm: limit 1.1·10⁻³ s) with dt = 0.03 s: with the limit both plate
     steps end at equilibrium, the step never above it; without it (C = 10⁹)
     neither does."""
     from spectralcell.forces import Plates
@@ -237,9 +237,48 @@ def test_plates_step_limit_keeps_the_plate_steps_converging(constant, converges,
     assert converged.size == 2
     if converges:
         edge = 0.8 * np.sqrt(0.625 / 1.25)
-        assert limit == pytest.approx(750 * 0.004 * 1.0 * edge ** 2 / 24.0 ** 2)
+        assert limit == pytest.approx(500 * 0.004 * 1.0 * edge ** 2 / 24.0 ** 2)
         assert np.all(converged == 1) and ds.dt.values.max() <= limit * (1 + 1e-12)
         warnings = [r.getMessage() for r in caplog.records if "limited to" in r.getMessage()]
-        assert len(warnings) == 1 and "plates (C ξE_C e²/α², C = 750)" in warnings[0]
+        assert len(warnings) == 1 and "plates (C ξE_C e²/α², C = 500)" in warnings[0]
     else:
         assert not np.any(converged == 1)
+
+
+def test_speed_floor_ends_the_steps_before_contact_and_keeps_the_curve():
+    """Before the plates touch the cell they reach it with the tails of both
+    edges only: the drive b is 10⁻⁴ of the last step's, and the relative
+    test ‖ρr‖ ≤ tol ‖ρb‖ asks for a stillness the diffuse contact reaches
+    slowly. With ``equilibrium_speed_floor`` v_f the drive's norm is at
+    least ξ v_f ‖ρ‖ (scipy's max(rtol‖b‖, atol)): the first step ends in a
+    fraction of the steps, the forces in contact stay where they were."""
+    case = dict(AXISYMMETRIC, grid=96, interface_width=0.5, plate_clearance=1.5,
+                max_compression=0.02)
+    plain, floored = (sc.setups.plate_compression(**case, equilibrium_speed_floor=v)
+                      for v in (0.0, 0.1))
+    assert plain.stepper.numerics.equilibrium_speed_floor == 0.0
+    # the set-up's own default is the floor
+    assert sc.setups.plate_compression(**AXISYMMETRIC).stepper.numerics \
+        .equilibrium_speed_floor == 0.1
+    # the floored norm, on the initial state (plates off the cell)
+    state = floored.state
+    model, stepper = floored.model, floored.stepper
+    fields = model.fields(state.rho, state.psi)
+    mechanics = model.mechanics(fields)
+    u_hat = model.fft.forward(state.displacement)
+    _, r_plain, b_plain = plain.stepper.force_residual(state.displacement, u_hat, fields,
+                                                        mechanics)
+    _, r_floor, b_floor = stepper.force_residual(state.displacement, u_hat, fields, mechanics)
+    floor_sq = (model.cell.friction * 0.1) ** 2 * float(np.sum(state.rho ** 2))
+    assert b_plain < 1e-3 * floor_sq and r_floor == r_plain
+    assert b_floor == pytest.approx(floor_sq, rel=1e-12)
+    runs = [run.execute(progress=False) for run in (plain, floored)]
+    first = [int(np.sum(ds.stage.values == 0)) for ds in runs]
+    assert first[1] < 0.3 * first[0]
+    for ds in runs:
+        assert np.all(ds.step_converged.values == 1)
+    force = [ds.plate_force.values for ds in runs]
+    touching = force[0] > 0.01 * force[0].max()
+    np.testing.assert_allclose(force[1][touching], force[0][touching], rtol=1e-3)
+    np.testing.assert_allclose(runs[1].compression.values, runs[0].compression.values,
+                               atol=1e-4)

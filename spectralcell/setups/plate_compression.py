@@ -115,8 +115,16 @@ PARAMETERS = table(
     # for 0.2 %)
     # and the quasi-static relaxation needs no accurate inner solve per step:
     # 0.3 of the initial residual halves the wall time (forces within 0.15 %)
+    # before the plates touch the cell the drive is the overlap of the two
+    # edges' tails, 10⁻¹⁰–10⁻⁵ of the last step's: relative to it alone the
+    # first steps of the 512², w = 0.25 µm curve took 8 300 of its 11 800
+    # time steps (docs/model.md, "Equilibrium test")
     *numerics_parameters(1e-3, "relative force residual that ends each step",
-                         error_tolerance=1e-3, cg_tolerance=0.3, dt=0.01),
+                         error_tolerance=1e-3, cg_tolerance=0.3, dt=0.01, speed_floor=0.1,
+                         speed_floor_doc="the drive of the equilibrium residual is taken "
+                                         "at least ξ × this: a plate step off the cell ends "
+                                         "once the cell moves slower than "
+                                         "equilibrium_tolerance × this"),
 )
 
 

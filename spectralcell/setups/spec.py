@@ -114,8 +114,9 @@ def field_parameter(owner, field_name: str, *, name: str | None = None,
 #: the fields of :class:`~spectralcell.params.Numerics` every set-up exposes
 #: (``cg_max_iterations`` keeps its default)
 NUMERICS_FIELDS = ("scheme", "discretisation", "equilibrium_method", "equilibrium_tolerance",
-                   "max_phase_change", "adaptive", "error_tolerance", "time_order",
-                   "phase_advection", "cg_tolerance", "fft_backend", "fft_threads")
+                   "equilibrium_speed_floor", "max_phase_change", "adaptive",
+                   "error_tolerance", "time_order", "phase_advection", "cg_tolerance",
+                   "fft_backend", "fft_threads")
 
 
 def numerics_parameters(equilibrium_tolerance: float, tolerance_doc: str,
@@ -124,16 +125,20 @@ def numerics_parameters(equilibrium_tolerance: float, tolerance_doc: str,
                         dt_doc: str = "largest time step (adaptive steps are shorter in fast "
                                       "transients)",
                         discretisation: str | None = None,
-                        discretisation_doc: str | None = None) -> tuple:
+                        discretisation_doc: str | None = None,
+                        speed_floor: float = 0.0, speed_floor_doc: str | None = None) -> tuple:
     """The numerical parameters of a set-up (:data:`NUMERICS_FIELDS` of
     :class:`~spectralcell.params.Numerics`, and ``dt`` when its default
     ``dt`` (s) is given) with the set-up's defaults of the equilibrium,
-    local time-error and inner-solve tolerances, and of the mechanics'
-    ``discretisation`` where the set-up chooses another than Numerics'
-    (``discretisation_doc`` says why)."""
+    local time-error and inner-solve tolerances, of the equilibrium test's
+    ``equilibrium_speed_floor`` (µm/s, ``speed_floor_doc`` says why), and of
+    the mechanics' ``discretisation`` where the set-up chooses another than
+    Numerics' (``discretisation_doc`` says why)."""
     defaults = {"equilibrium_tolerance": {"default": equilibrium_tolerance, "doc": tolerance_doc},
                 "error_tolerance": {"default": error_tolerance},
                 "cg_tolerance": {"default": cg_tolerance}}
+    if speed_floor:
+        defaults["equilibrium_speed_floor"] = {"default": speed_floor, "doc": speed_floor_doc}
     if discretisation is not None:
         defaults["discretisation"] = {"default": discretisation, "doc": discretisation_doc}
     names = NUMERICS_FIELDS if dt is None else ("dt",) + NUMERICS_FIELDS

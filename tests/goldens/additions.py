@@ -40,6 +40,9 @@ PARAMETERS: dict[str, tuple] = {
     # the phase fields' transport (docs/model.md, "The phase fields' transport")
     "numerics.phase_advection": ("damped", "issue 18"),
     "setup.phase_advection": ("damped", "issue 18"),
+    # the equilibrium test's floor of the drive (docs/model.md, "The equilibrium test")
+    "numerics.equilibrium_speed_floor": (0.0, "issue 18"),
+    "setup.equilibrium_speed_floor": (0.0, "issue 18"),
     # the interface model of every set-up and of its Cell (the seed formulation)
     "setup.interface_model": ("seed", "issue 19"),
     "cell.interface_model": ("seed", "issue 19"),

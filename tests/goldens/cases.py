@@ -65,8 +65,10 @@ BACKEND = "scipy"
 #: what the goldens were computed with, where a later default may differ:
 #: the FFT library, the spectral discretisation and time steps to
 #: equilibrium (issue 18 added the rotated discretisation and static steps,
-#: and "auto" for both)
-PINNED = {"fft_backend": BACKEND, "discretisation": "fourier", "equilibrium_method": "march"}
+#: and "auto" for both), and the equilibrium test relative to the drive alone
+#: (issue 18 added its speed floor, the plate set-ups' default)
+PINNED = {"fft_backend": BACKEND, "discretisation": "fourier", "equilibrium_method": "march",
+          "equilibrium_speed_floor": 0.0}
 
 #: variables that measure the machine, not the computation
 UNCOMPARED = ("wall_time",)
