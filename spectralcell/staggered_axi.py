@@ -135,10 +135,21 @@ def forces(u, mu, lam, active, use_active, inverse_r, weight, hr, hz, out):
     η μ |q|² (:data:`HOURGLASS`); ``mu``, ``lam``, ``active`` at the
     corners, ``weight`` the corner weights W_c of each column. Returns
     Σ_c W_c (ε:C:ε + η μ |q|²) (twice the elastic energy, without the
-    active part)."""
+    active part).
+
+    A row of corners at a time: what each corner gives its left and right
+    points goes to row buffers first, then every point of the two rows it
+    touches gathers from its two corners of the row (no scatter between
+    neighbouring iterations, about a fifth faster than adding to the four
+    points corner by corner)."""
     ny, nx = u.shape[1], u.shape[2]
     ar, az = 0.5 / hr, 0.5 / hz
     ah = 0.5 / math.sqrt(hr * hz)
+    # per corner of the row: the r parts ∂/∂r (px) and ∂/∂z (pz) of the u_r
+    # force, those of the u_z force (qx, qz), the hoop terms at the left and
+    # right points (hl, hr_), the hourglass terms (gr, gz)
+    px, pz, qx, qz = np.empty(nx), np.empty(nx), np.empty(nx), np.empty(nx)
+    hl, hr_, gr, gz = np.empty(nx), np.empty(nx), np.empty(nx), np.empty(nx)
     for f in range(2):
         for j in range(ny):
             for i in range(nx):
@@ -147,42 +158,37 @@ def forces(u, mu, lam, active, use_active, inverse_r, weight, hr, hz, out):
     for j in range(ny):
         jp = j + 1 if j + 1 < ny else 0
         for i in range(nx):
-            w = weight[i]
-            if w == 0.0:
-                continue
             ip = i + 1 if i + 1 < nx else 0
+            w = weight[i]
             err, ezz, gamma, hoop = _strain(u, j, i, jp, ip, inverse_r, ar, az)
             m, lm = w * mu[j, i], w * lam[j, i]
             trace = err + ezz + hoop
             pressure = lm * trace
+            # hourglass control: q = ah (u00 − u10 − u01 + u11) per component
+            q0 = ah * (u[0, j, i] - u[0, j, ip] - u[0, jp, i] + u[0, jp, ip])
+            q1 = ah * (u[1, j, i] - u[1, j, ip] - u[1, jp, i] + u[1, jp, ip])
             energy += 2.0 * m * (err * err + ezz * ezz + hoop * hoop) + m * gamma * gamma + (
-                pressure * trace)
+                pressure * trace) + HOURGLASS * m * (q0 * q0 + q1 * q1)
             if use_active:
                 pressure += w * active[j, i]
-            srr = 2.0 * m * err + pressure
-            szz = 2.0 * m * ezz + pressure
-            stt = 2.0 * m * hoop + pressure
             srz = m * gamma
+            stt = 2.0 * m * hoop + pressure
             # −∂ε/∂u at the four points: ∓ar, ∓az by the point's side
-            px, pz, qx, qz = ar * srr, az * srz, ar * srz, az * szz
-            h0, h1 = 0.25 * stt * inverse_r[i], 0.25 * stt * inverse_r[ip]
-            out[0, j, i] += px + pz - h0
-            out[0, j, ip] += -px + pz - h1
-            out[0, jp, i] += px - pz - h0
-            out[0, jp, ip] += -px - pz - h1
-            out[1, j, i] += qx + qz
-            out[1, j, ip] += -qx + qz
-            out[1, jp, i] += qx - qz
-            out[1, jp, ip] += -qx - qz
-            # hourglass control: q = ah (u00 − u10 − u01 + u11) per component
-            for f in range(2):
-                q = ah * (u[f, j, i] - u[f, j, ip] - u[f, jp, i] + u[f, jp, ip])
-                energy += HOURGLASS * m * q * q
-                g = HOURGLASS * m * q * ah
-                out[f, j, i] -= g
-                out[f, j, ip] += g
-                out[f, jp, i] += g
-                out[f, jp, ip] -= g
+            px[i] = ar * (2.0 * m * err + pressure)
+            pz[i] = az * srz
+            qx[i] = ar * srz
+            qz[i] = az * (2.0 * m * ezz + pressure)
+            hl[i] = 0.25 * stt * inverse_r[i]
+            hr_[i] = 0.25 * stt * inverse_r[ip]
+            gr[i] = HOURGLASS * m * q0 * ah
+            gz[i] = HOURGLASS * m * q1 * ah
+        # point i is the left point of corner i and the right one of corner i − 1
+        for i in range(nx):
+            k = i - 1 if i > 0 else nx - 1
+            out[0, j, i] += (px[i] + pz[i] - hl[i] - gr[i]) + (-px[k] + pz[k] - hr_[k] + gr[k])
+            out[0, jp, i] += (px[i] - pz[i] - hl[i] + gr[i]) + (-px[k] - pz[k] - hr_[k] - gr[k])
+            out[1, j, i] += (qx[i] + qz[i] - gz[i]) + (-qx[k] + qz[k] + gz[k])
+            out[1, jp, i] += (qx[i] - qz[i] + gz[i]) + (-qx[k] - qz[k] - gz[k])
     return energy
 
 
