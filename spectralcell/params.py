@@ -315,7 +315,7 @@ class Numerics(_Parameters):
         both edges) the relative test asks for a stillness the diffuse
         contact's creep never reaches; with the floor such a stage ends
         once the cell moves slower than ``equilibrium_tolerance`` × this
-        (docs/model.md, "The equilibrium test").
+        (docs/model.md, "Equilibrium test").
     cg_tolerance : float
         Relative residual of the inner CG solve (``implicit-pcg``).
     cg_max_iterations : int

@@ -69,7 +69,8 @@ STEP_SERIES = {series.name: series for series in (
     Series("time", _time, "s", "time"),
     Series("dt", _from_step("dt"), "s", "time step taken"),
     Series("equilibrium_residual", _from_step("residual"), "1",
-           "relative force-balance residual ‖ρ(∇·Σ+F)‖/‖ρ b‖ at the start of the step"),
+           "relative force-balance residual ‖ρ(∇·Σ+F)‖/max(‖ρ b‖, ξ v_f ‖ρ‖) at the start "
+           "of the step (v_f: equilibrium_speed_floor)"),
     Series("phase_change", _from_step("phase_change"), "1",
            "largest advective phase-field change in the step"),
     Series("cg_iterations", _from_step("iterations"), "1", "inner CG iterations in the step"),

@@ -64,11 +64,11 @@ cell relative to what drives it. With ``Numerics.equilibrium_speed_floor``
 v_f > 0 the denominator is at least ξ v_f ‖ρ‖₂ (as scipy's solvers take
 max(rtol‖b‖, atol)): a stage whose drive all but vanishes (the plates
 before they touch the cell) is at equilibrium once the cell's ρ-weighted
-RMS speed is below ``equilibrium_tolerance`` × v_f. Quasi-static runs end when it is below
-``Numerics.equilibrium_tolerance``, measured at the start of a step or,
-with an inner solve, after its mechanics: there the imbalance at the new
-displacement is ξ u̇⁺ (plus what the inner solve left), which measures how
-fast the cell still moves whatever Δt. (At the start of a long step the
+RMS speed is below ``equilibrium_tolerance`` × v_f. Quasi-static runs end
+when it is below ``Numerics.equilibrium_tolerance``, measured at the start
+of a step or, with an inner solve, after its mechanics: there the imbalance
+at the new displacement is ξ u̇⁺ (plus what the inner solve left), which
+measures how fast the cell still moves whatever Δt. (At the start of a long step the
 imbalance also holds the phase fields' move during the step before, which
 grows with Δt; the test at the start alone stopped long steps late, after
 a slow creep of the shape, and so at another state than short steps.)
