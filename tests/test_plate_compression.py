@@ -247,9 +247,9 @@ def test_plates_step_limit_keeps_the_plate_steps_converging(constant, converges,
 
 def test_speed_floor_ends_the_steps_before_contact_and_keeps_the_curve():
     """Before the plates touch the cell they reach it with the tails of both
-    edges only: the drive b is 10⁻⁴ of the last step's, and the relative
-    test ‖ρr‖ ≤ tol ‖ρb‖ asks for a stillness the diffuse contact reaches
-    slowly. With ``equilibrium_speed_floor`` v_f the drive's norm is at
+    edges only: the drive b is a vanishing fraction of the last step's, and
+    the relative test ‖ρr‖ ≤ tol ‖ρb‖ asks for a stillness the diffuse
+    contact reaches slowly. With ``equilibrium_speed_floor`` v_f the drive's norm is at
     least ξ v_f ‖ρ‖ (scipy's max(rtol‖b‖, atol)): the first step ends in a
     fraction of the steps, the forces in contact stay where they were."""
     case = dict(AXISYMMETRIC, grid=96, interface_width=0.5, plate_clearance=1.5,

@@ -40,7 +40,7 @@ PARAMETERS: dict[str, tuple] = {
     # the phase fields' transport (docs/model.md, "The phase fields' transport")
     "numerics.phase_advection": ("damped", "issue 18"),
     "setup.phase_advection": ("damped", "issue 18"),
-    # the equilibrium test's floor of the drive (docs/model.md, "The equilibrium test")
+    # the equilibrium test's floor of the drive (docs/model.md, "Equilibrium test")
     "numerics.equilibrium_speed_floor": (0.0, "issue 18"),
     "setup.equilibrium_speed_floor": (0.0, "issue 18"),
     # the interface model of every set-up and of its Cell (the seed formulation)
