@@ -403,7 +403,7 @@ class ColumnTransforms:
     def __init__(self, engine: FFTEngine, count: int):
         self.engine, self.count = engine, int(count)
         ny, nx = engine.shape
-        self.shape, self.spectral_shape = (self.count, ny, nx), (self.count, ny // 2 + 1, nx)
+        self.shape = (self.count, ny, nx)
         self._spectral = None
         if engine.backend != "pyfftw":
             return

@@ -363,7 +363,7 @@ class AxisymmetricReference:
         grid = model.grid
         cache = cached(model)
         ny, nx = grid.shape
-        self.model, self.ny = model, ny
+        self.model = model
         self.order = (np.arange(nx) + nx // 2) % nx
         c0 = np.zeros((6, 6))
         c0[:3, :3] = lam0
