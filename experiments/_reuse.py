@@ -48,12 +48,22 @@ def add_common_arguments(parser, out: str):
     parser.add_argument("--out", type=Path, default=Path(out))
     parser.add_argument("--progress", action="store_true")
     parser.add_argument("--set", nargs="*", default=[], metavar="NAME=VALUE",
-                        help="further set-up parameters (numbers), e.g. for a small smoke run")
+                        help="further set-up parameters (numbers or names), e.g. for a small smoke "
+                             "run")
+
+
+def _value(text: str):
+    """A ``--set`` value: a number where it reads as one, else the text
+    (``phase_advection=exact``)."""
+    try:
+        return float(text)
+    except ValueError:
+        return text
 
 
 def finish_arguments(args):
     """Parse ``--set`` into numbers, start the log, make ``--out``."""
-    args.set = {k: float(v) for k, v in (item.split("=", 1) for item in args.set)}
+    args.set = {k: _value(v) for k, v in (item.split("=", 1) for item in args.set)}
     logging.basicConfig(level=logging.INFO, format="%(asctime)s %(message)s",
                         datefmt="%H:%M:%S")
     args.out.mkdir(parents=True, exist_ok=True)

@@ -63,6 +63,14 @@ class ForceTerm:
     def force(self, fields):
         return None
 
+    def increment_stiffness(self, fields):
+        """A field K_c(x) ≥ 0 (nN/µm⁴; nN/µm³ in plane stress) that the
+        implicit operator adds to act on each step's displacement increment
+        only, −K_c δu, or None: the linearisation of an explicit force that
+        depends on u through the phase fields (a contact read from ρ). The
+        force residual, and so the equilibrium, does not contain it."""
+        return None
+
     def step_limit(self, cell, grid) -> float:
         """Largest stable time step (s) of an explicitly treated term, or
         ∞ (most terms: they are implicit or harmless)."""
@@ -72,6 +80,10 @@ class ForceTerm:
     step_limit_rule = ""
     #: BDF2 phase update stable at a finite limit (Model.phase_history_allowed)
     stable_with_phase_history = False
+
+    #: BDF2 mechanics allowed (Model.mechanics_history_allowed): terms with
+    #: an increment spring (:meth:`increment_stiffness`) say no
+    stable_with_mechanics_history = True
 
     def at_time(self, time: float) -> None:
         """Called at the start of every step with the simulation time (s);
@@ -346,6 +358,32 @@ def surface_offset(rho, interface_width, clip=1e-9):
     return interface_width * np.arctanh(2.0 * rho - 1.0)
 
 
+def surface_points(fields, interface_width, gradient_floor=1e-12):
+    """x_s = x − s(ρ) n (µm, two arrays): the point of the cell's surface
+    ρ = ½ nearest to each grid point along the cell's inward normal n =
+    ∇ρ/|∇ρ| (|∇ρ|² floored at ``gradient_floor``), s(ρ) the profile's
+    offset (:func:`surface_offset`); exact for a tanh profile across a
+    flat interface."""
+    gx, gy = fields.grad_rho
+    norm = np.sqrt(gx * gx + gy * gy + gradient_floor)
+    offset = surface_offset(fields.rho, interface_width) / norm
+    x, y = fields.grid.coordinates
+    return x - offset * gx, y - offset * gy
+
+
+def _contact_spring(overlap, fields, stiffness):
+    """k|∇h(ρ)| where ``overlap`` > 0, else 0: the surface contact's
+    stiffness per volume against the normal motion of the surface."""
+    gx, gy = interface_gradient(fields)
+    return np.where(overlap > 0.0, stiffness * np.sqrt(gx * gx + gy * gy), 0.0)
+
+
+def _surface_step_limit(cell, interface_width, stiffness, safety):
+    """safety · ξw/(0.75k): the explicit surface contact's step limit
+    (:meth:`SurfacePlates.step_limit`)."""
+    return safety * cell.friction * interface_width / (0.75 * stiffness)
+
+
 class SurfacePlates(Plates):
     """Plates whose contact acts at the cell's surface ρ = ½: a penalty on
     the overlap of that surface with each plate's face (docs/model.md,
@@ -375,13 +413,20 @@ class SurfacePlates(Plates):
         w of the cell's profile, µm.
     gradient_floor : float
         Regularisation of |∇ρ|² in n, 1/µm².
+    implicit : bool
+        Add the increment spring k|∇h(ρ)| at the contact to the implicit
+        operator (:meth:`increment_stiffness`): the force is read from ρ,
+        which a step moves after the mechanics, and without the spring that
+        lag limits the step to :meth:`step_limit` (docs/model.md, "The
+        contact's increment spring").
     """
 
     name = "surface_plates"
 
     def __init__(self, grid, half_gap, edge_width, stiffness, interface_width,
-                 gradient_floor=1e-12):
+                 gradient_floor=1e-12, implicit=False):
         super().__init__(grid, half_gap, edge_width, 1.0)
+        self.implicit = bool(implicit)
         self.strength = check_number("contact_stiffness", stiffness, "kPa/µm", 0.0,
                                      low_open=True)
         self.interface_width = check_number("interface_width", interface_width, "µm", 0.0,
@@ -406,6 +451,18 @@ class SurfacePlates(Plates):
         out[1] = -self._side * pressure * weight
         return out
 
+    def increment_stiffness(self, fields):
+        """With ``implicit``: the increment spring of
+        :meth:`SurfaceObstacle.increment_stiffness`, k|∇h(ρ)| where the
+        surface has passed a face."""
+        if not self.implicit:
+            return None
+        return _contact_spring(self.overlap(fields), fields, self.strength)
+
+    @property
+    def stable_with_mechanics_history(self):
+        return not self.implicit
+
     #: safety factor of :meth:`step_limit`
     step_safety = 1.5
 
@@ -417,13 +474,106 @@ class SurfacePlates(Plates):
         """Explicit, as :meth:`Plates.step_limit`: the stiffness per volume
         peaks at 0.75 k/w, relaxed by the friction in τ = ξw/(0.75k); lagged
         by one step the feedback is stable for Δt < 2τ (measured on the
-        cylinder); the step is limited to 1.5 τ."""
-        return self.step_safety * cell.friction * self.interface_width / (0.75 * self.strength)
+        cylinder); the step is limited to 1.5 τ. None with ``implicit``."""
+        if self.implicit:
+            return float("inf")
+        return _surface_step_limit(cell, self.interface_width, self.strength, self.step_safety)
+
+    def to_attrs(self):
+        attrs = {"contact": "surface", "contact_stiffness": self.strength,
+                 "half_gap": self.half_gap, "edge_width": self.edge_width,
+                 "velocity": self.velocity}
+        if self.implicit:
+            attrs["implicit"] = 1
+        return attrs
+
+
+class SurfaceObstacle(Obstacle):
+    """A rigid obstacle of any shape whose contact acts at the cell's
+    surface ρ = ½ (docs/model.md, "The pipette's surface contact"): the
+    penalty of :class:`SurfacePlates` on the overlap of the surface point
+    x_s nearest to x with the obstacle,
+
+        F_c = −k max(D(x_s), 0) |∇h(ρ)| ∇D(x_s),     x_s = x − s(ρ) n,
+
+    D the obstacle's signed distance (positive inside it), ∇D its unit
+    gradient (into the obstacle), so that the force pushes the cell's
+    surface out along the obstacle's normal (frictionless). For a flat
+    face D = ±y − h it is the force of :class:`SurfacePlates`. Outside a
+    convex corner ∇D points from the corner, the contact of a rounded
+    edge.
+
+    Parameters
+    ----------
+    field : ndarray
+        φ_o on the grid, in [0, 1] (only for the start's test and the
+        drawings).
+    distance : callable
+        ``(x, y) → (D, ∂D/∂x, ∂D/∂y)`` on arrays of points, µm
+        (:func:`spectralcell.shapes.pipette_wall_distance`).
+    stiffness : float
+        k, the penalty per overlap, kPa/µm (> 0).
+    interface_width : float
+        w of the cell's profile, µm.
+    description : dict, optional
+        Saved with the results.
+    implicit : bool
+        The increment spring, as :class:`SurfacePlates` (default on).
+    gradient_floor : float
+        Regularisation of |∇ρ|² in n, 1/µm².
+    """
+
+    name = "surface_obstacle"
+
+    def __init__(self, field, distance, stiffness, interface_width, description=None,
+                 implicit=True, gradient_floor=1e-12):
+        super().__init__(field, 1.0, description=description)
+        self.implicit = bool(implicit)
+        self.strength = check_number("contact_stiffness", stiffness, "kPa/µm", 0.0,
+                                     low_open=True)
+        self.interface_width = check_number("interface_width", interface_width, "µm", 0.0,
+                                            low_open=True)
+        self.distance = distance
+        self.gradient_floor = gradient_floor
+
+    def overlap(self, fields):
+        """D(x_s), µm: how far the cell's surface point nearest to each grid
+        point lies inside the obstacle (≤ 0: clear), and the unit normal
+        ∇D there (two arrays)."""
+        signed, gx, gy = self.distance(*surface_points(fields, self.interface_width,
+                                                       self.gradient_floor))
+        return signed, (gx, gy)
+
+    def force(self, fields):
+        signed, (nx, ny) = self.overlap(fields)
+        gx, gy = interface_gradient(fields)
+        traction = -self.strength * np.maximum(signed, 0.0) * np.sqrt(gx * gx + gy * gy)
+        return np.stack([traction * nx, traction * ny])
+
+    def increment_stiffness(self, fields):
+        """With ``implicit``: k|∇h(ρ)| where the surface is inside the
+        obstacle, the contact's stiffness per volume against the normal
+        motion of its surface, taken isotropic (it damps the increment's
+        tangential part too, which the equilibrium does not feel)."""
+        if not self.implicit:
+            return None
+        return _contact_spring(self.overlap(fields)[0], fields, self.strength)
+
+    stable_with_mechanics_history = SurfacePlates.stable_with_mechanics_history
+    step_safety = SurfacePlates.step_safety
+    stable_with_phase_history = False
+    step_limit_rule = SurfacePlates.step_limit_rule
+
+    def step_limit(self, cell, grid):
+        """As :meth:`SurfacePlates.step_limit`, 1.5 ξw/(0.75k); none with
+        ``implicit`` (the increment's spring damps the lagged feedback)."""
+        if self.implicit:
+            return float("inf")
+        return _surface_step_limit(cell, self.interface_width, self.strength, self.step_safety)
 
     def to_attrs(self):
         return {"contact": "surface", "contact_stiffness": self.strength,
-                "half_gap": self.half_gap, "edge_width": self.edge_width,
-                "velocity": self.velocity}
+                "implicit": int(self.implicit), **self.description}
 
 
 class CorticalTension(ForceTerm):
@@ -542,6 +692,64 @@ class Suction(ForceTerm):
 
     def to_attrs(self):
         return {"pressure": self.pressure}
+
+
+class SurfaceSuction(Suction):
+    """The suction as a traction on the part of the cell's surface that
+    lies in the lumen (docs/model.md, "The pipette's surface contact"),
+
+        F_p = ΔP p(x_s) ∇h(ρ),     p = ½[1 + tanh(L(x_s)/e)],
+
+    L the lumen's signed distance (positive inside), x_s the surface point
+    nearest to x (:func:`surface_points`): across a normal of the interface
+    p is constant and ∇h(ρ) integrates to the inward unit normal, so a cap
+    in the lumen carries the traction −ΔP n of the fluid, its resultant
+    |ΔP| π R_p² along the axis for a cap that fills the mouth, whatever w
+    (the seed's p(x) on the grid cuts through the interface at the mouth:
+    the diffuse seal of set-up 7). No saturation f: the weight's integral
+    across the interface is exactly one.
+
+    Parameters
+    ----------
+    lumen : ndarray
+        The seed's p(x) on the grid (for the drawings).
+    distance : callable
+        ``(x, y) → L`` on arrays of points, µm
+        (:func:`spectralcell.shapes.pipette_lumen_distance`).
+    interface_width : float
+        w of the cell's profile, µm.
+    edge : float
+        e of p's edge, µm (> 0).
+    pressure : float
+        ΔP, kPa.
+    gradient_floor : float
+        Regularisation of |∇ρ|² in n, 1/µm².
+    """
+
+    name = "surface_suction"
+
+    def __init__(self, lumen, distance, interface_width, edge, pressure=0.0,
+                 gradient_floor=1e-12):
+        super().__init__(lumen, pressure)
+        self.distance = distance
+        self.interface_width = check_number("interface_width", interface_width, "µm", 0.0,
+                                            low_open=True)
+        self.edge = check_number("edge", edge, "µm", 0.0, low_open=True)
+        self.gradient_floor = gradient_floor
+
+    def surface_lumen(self, fields):
+        """p(x_s): 1 where the surface point nearest to x is in the lumen."""
+        inside = self.distance(*surface_points(fields, self.interface_width,
+                                               self.gradient_floor))
+        return shapes.tanh_profile(inside, self.edge)
+
+    def force(self, fields):
+        if self.pressure == 0.0:
+            return None
+        return (self.pressure * self.surface_lumen(fields)) * interface_gradient(fields)
+
+    def to_attrs(self):
+        return {"pressure": self.pressure, "contact": "surface", "edge": self.edge}
 
 
 class BeadAdhesion(ForceTerm):

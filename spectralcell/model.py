@@ -179,6 +179,9 @@ class Mechanics:
     active_stress: np.ndarray
     explicit_force: np.ndarray | None
     corner: staggered.CornerMechanics | None = None
+    #: the part of ``stiffness`` that acts on a step's increment only
+    #: (:meth:`spectralcell.forces.ForceTerm.increment_stiffness`), or None
+    increment_stiffness: np.ndarray | None = None
 
 
 class Model:
@@ -253,6 +256,13 @@ class Model:
         return all(math.isinf(term.step_limit(self.cell, self.grid))
                    or term.stable_with_phase_history for term in self.forces)
 
+    def mechanics_history_allowed(self) -> bool:
+        """Whether the mechanics may take the BDF2 step: unless a force term
+        carries an increment spring (a contact read from ρ with one step's
+        lag: with BDF2's history it went unstable above about four times
+        its explicit step limit, with backward Euler it did not at thirty)."""
+        return all(term.stable_with_mechanics_history for term in self.forces)
+
     def set_time(self, time: float):
         """Bring time-dependent force terms (moving plates) to ``time``, s."""
         for term in self.forces:
@@ -322,14 +332,19 @@ class Model:
         if self.cell.interface_model == "second-order":
             fields._adhesion_weight = adhesion_interpolation(fields.rho)
             fields._suppression_h = interpolation(shifted_outward(fields.rho))
-        explicit = None
+        explicit = increment = None
         for term in self.forces:
             term.add_stiffness(fields, stiffness)
             f = term.force(fields)
             if f is not None:
                 explicit = f if explicit is None else explicit + f
+            k = term.increment_stiffness(fields)
+            if k is not None:
+                increment = k if increment is None else increment + k
+        if increment is not None:
+            stiffness = stiffness + increment
         corner = self.corner_mechanics(fields) if self.discretisation == "rotated" else None
-        return Mechanics(mu, lam, stiffness, active, explicit, corner)
+        return Mechanics(mu, lam, stiffness, active, explicit, corner, increment)
 
     def corner_mechanics(self, fields: Fields) -> staggered.CornerMechanics:
         """μ, λ and s at the cell corners: the coefficients of ρ and ψ
@@ -399,7 +414,9 @@ class Model:
         divergence, _ = self.stress_divergence(displacement_hat, mechanics,
                                                displacement=displacement)
         residual = self.fft.empty_real((2,))
-        sums = kernels.force_residual(divergence, mechanics.stiffness, displacement, fields.rho,
+        stiffness = (mechanics.stiffness if mechanics.increment_stiffness is None
+                     else mechanics.stiffness - mechanics.increment_stiffness)
+        sums = kernels.force_residual(divergence, stiffness, displacement, fields.rho,
                                       fields.psi, fields.grad_rho, fields.grad_psi,
                                       self.cell.nucleus_contraction, self.active_stress_scale,
                                       residual)

@@ -177,10 +177,11 @@ INTERFACE_MODELS = {
             "order in the interface width w)",
     "second-order": "the nucleus' moduli interpolated as compliances, the adhesion "
                     "weighted by a(ρ) (first moment of the sharp edge), the suppression "
-                    "spring moved 4w outside the edge, and the plates' contact at the cell's "
-                    "surface: second order in w for the adhered disk (docs/model.md, 'The "
-                    "second-order interface model'; the adhered disk and the plates of "
-                    "set-up 4 so far)",
+                    "spring moved 4w outside the edge, and the plates' and the pipette's "
+                    "contact and suction at the cell's surface: second order in w for the "
+                    "adhered disk (docs/model.md, 'The second-order interface model'; the "
+                    "adhered disk, the plates of set-up 4 and the pipette of set-up 7 so "
+                    "far)",
 }
 
 
@@ -212,8 +213,9 @@ class Cell(_Parameters):
         The formulation of the diffuse interface, one of
         :data:`INTERFACE_MODELS`: ``"seed"`` (the default), the formulation
         of docs/model.md ("The interface model"); ``"second-order"``, its
-        second-order variant for the adhered disk and the plates of set-up 4
-        ("The second-order interface model", "The plates' surface contact").
+        second-order variant for the adhered disk, the plates of set-up 4 and
+        the pipette of set-up 7 ("The second-order interface model", "The
+        plates' surface contact", "The pipette's surface contact").
     """
 
     cytoplasm: Material = field(default_factory=Material, metadata={"dataclass": Material})

@@ -116,7 +116,61 @@ def box_signed_distance(coordinate_x, coordinate_y, x_range, y_range):
     return -(outside + inside)
 
 
-def _check_pipette(grid, inner_radius, mouth_height, top_height, wall_thickness=None):
+def box_distance_and_normal(coordinate_x, coordinate_y, x_range, y_range):
+    """:func:`box_signed_distance` and its gradient: ``(D, ∂D/∂x, ∂D/∂y)``.
+
+    The gradient is a unit vector pointing into the rectangle: outside,
+    from the nearest point of its boundary (a corner included) towards the
+    point's opposite; inside, the inward normal of the nearest side.
+    """
+    (x0, x1), (y0, y1) = x_range, y_range
+    cx, cy = 0.5 * (x0 + x1), 0.5 * (y0 + y1)
+    sx = np.where(coordinate_x >= cx, 1.0, -1.0)
+    sy = np.where(coordinate_y >= cy, 1.0, -1.0)
+    qx = np.abs(coordinate_x - cx) - 0.5 * (x1 - x0)
+    qy = np.abs(coordinate_y - cy) - 0.5 * (y1 - y0)
+    ox, oy = np.maximum(qx, 0.0), np.maximum(qy, 0.0)
+    outside = np.hypot(ox, oy)
+    inside = np.minimum(np.maximum(qx, qy), 0.0)
+    safe = np.where(outside > 0.0, outside, 1.0)
+    nearest_x = qx >= qy
+    gx = np.where(outside > 0.0, -ox * sx / safe, np.where(nearest_x, -sx, 0.0))
+    gy = np.where(outside > 0.0, -oy * sy / safe, np.where(nearest_x, 0.0, -sy))
+    return -(outside + inside), gx, gy
+
+
+def pipette_wall_distance(inner_radius, wall_thickness, mouth_height, top_height):
+    """The signed distance (positive inside) to the wall of
+    :func:`pipette_walls` and its gradient, as a function ``(x, y) →
+    (D, ∂D/∂x, ∂D/∂y)`` of points of the mirrored (r, z) plane (x = r of
+    either sign): the rectangle of the wall's cross-section in the
+    (|r|, z) half-plane, so D is even in x and ∂D/∂x odd."""
+    _check_positive_pipette(inner_radius, mouth_height, top_height, wall_thickness)
+    r_range = (inner_radius, inner_radius + wall_thickness)
+    z_range = (mouth_height, top_height)
+
+    def distance(x, y):
+        signed, gr, gz = box_distance_and_normal(np.abs(x), y, r_range, z_range)
+        return signed, np.where(x >= 0.0, gr, -gr), gz
+
+    return distance
+
+
+def pipette_lumen_distance(inner_radius, bottom_height, top_height):
+    """The signed distance (positive inside) to the lumen |r| <
+    ``inner_radius``, ``bottom_height`` < z < ``top_height`` of
+    :func:`pipette_lumen`, as a function ``(x, y) → D`` of points of the
+    mirrored (r, z) plane."""
+    _check_positive_pipette(inner_radius, bottom_height, top_height)
+
+    def distance(x, y):
+        return box_signed_distance(np.abs(x), y, (-inner_radius, inner_radius),
+                                   (bottom_height, top_height))
+
+    return distance
+
+
+def _check_positive_pipette(inner_radius, mouth_height, top_height, wall_thickness=None):
     if not inner_radius > 0:
         raise ValueError(f"inner_radius = {inner_radius} µm must be > 0")
     if wall_thickness is not None and not wall_thickness > 0:
@@ -124,6 +178,10 @@ def _check_pipette(grid, inner_radius, mouth_height, top_height, wall_thickness=
     if not mouth_height < top_height:
         raise ValueError(f"the pipette's mouth_height = {mouth_height} µm must lie below its "
                          f"top_height = {top_height} µm")
+
+
+def _check_pipette(grid, inner_radius, mouth_height, top_height, wall_thickness=None):
+    _check_positive_pipette(inner_radius, mouth_height, top_height, wall_thickness)
     outer = inner_radius + (wall_thickness or 0.0)
     if outer >= grid.lengths[1] / 2 or top_height >= grid.lengths[0] / 2 \
             or mouth_height <= -grid.lengths[0] / 2:

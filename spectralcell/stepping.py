@@ -367,6 +367,11 @@ class Stepper:
         shape at its backward-Euler limit; docs/model.md, "Time order: BDF2
         for the mechanics and the phase fields")."""
         model, fft, scheme = self.model, self.model.fft, self.time_scheme
+        if not model.mechanics_history_allowed():
+            # BDF2's history destabilises a lagged contact that the increment
+            # spring keeps stable with backward Euler (docs/model.md, "The
+            # contact's increment spring")
+            scheme = self.start_scheme
         # the step can take the time scheme where the history it needs is known
         history_met = history_known or not scheme.needs_previous_velocity
         phase_history = (history_met and scheme.needs_previous_phases

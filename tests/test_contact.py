@@ -11,6 +11,8 @@ across the interface (the traction's weight is ∂h/∂y), so the strain is
 rigid plate's M (H − h)/H as k → ∞, approached as 1/k.
 """
 
+import math
+
 import numpy as np
 import pytest
 
@@ -96,11 +98,15 @@ def test_no_force_before_contact_and_along_the_plate_normal_only():
     assert force[1][yy < 0].min() >= 0.0 and force[1][yy < 0].max() > 0.0
 
 
-def _pressed_slab(stiffness, overlap=0.05, dt=0.01):
+def _pressed_slab(stiffness, overlap=0.05, dt=0.01, implicit=False, steps=False,
+                  advection="damped"):
     """Plate pressure p (kPa) of the slab at equilibrium between plates
-    ``overlap`` inside its surface, and M (kPa); steps of at most ``dt``."""
-    plates = SurfacePlates(GRID, HALF - overlap, EDGE, stiffness, WIDTH)
-    numerics = Numerics(dt=dt, equilibrium_tolerance=1e-5, discretisation="rotated")
+    ``overlap`` inside its surface, and M (kPa) (and the number of steps
+    with ``steps``); steps of at most ``dt``, the increment spring with
+    ``implicit``, the phase transport ``advection``."""
+    plates = SurfacePlates(GRID, HALF - overlap, EDGE, stiffness, WIDTH, implicit=implicit)
+    numerics = Numerics(dt=dt, equilibrium_tolerance=1e-5, discretisation="rotated",
+                        phase_advection=advection)
     model = Model(GRID, _cell(), PlaneStrain(), [plates], numerics)
     stepper = Stepper(model, numerics)
     state = stepper.initial_state(_slab(), np.zeros(GRID.shape))
@@ -110,7 +116,41 @@ def _pressed_slab(stiffness, overlap=0.05, dt=0.01):
     pressure = plates.plate_force(model.interface_fields(state.rho),
                                   model.geometry.volume_weight(GRID)) / GRID.lengths[1]
     lam, mu = model.lame_cytoplasm
-    return pressure, lam + 2 * mu
+    return (pressure, lam + 2 * mu) + ((len(history.dt),) if steps else ())
+
+
+def test_increment_spring_lifts_the_step_limit_and_keeps_the_equilibrium():
+    """The slab pressed by k = 8 kPa/µm, the undamped transport: with the
+    increment spring k|∇h(ρ)| in the operator, steps 30 times the explicit
+    limit reach the explicit contact's pressure within 0.2 % (0.02 %
+    measured) in a tenth of the steps (204 against 3 719): the force
+    residual does not contain the spring, so the equilibrium is the same,
+    and with backward Euler (the stepper takes it with the spring) the
+    lagged contact contracts at any step. The spring sits where the surface
+    has passed the face, and the mechanics takes no BDF2 history with it."""
+    stiffness = 8.0
+    limit = SurfacePlates.step_safety * _cell().friction * WIDTH / (0.75 * stiffness)
+    explicit, _, explicit_steps = _pressed_slab(stiffness, dt=limit, steps=True,
+                                                advection="exact")
+    implicit, _, implicit_steps = _pressed_slab(stiffness, dt=30 * limit, implicit=True,
+                                                steps=True, advection="exact")
+    assert implicit == pytest.approx(explicit, rel=0.002)
+    assert implicit_steps < 0.1 * explicit_steps
+    plates = SurfacePlates(GRID, HALF - 0.05, EDGE, stiffness, WIDTH, implicit=True)
+    assert math.isinf(plates.step_limit(_cell(), GRID))
+    model = Model(GRID, _cell(), PlaneStrain(), [plates], Numerics())
+    fields = model.interface_fields(_slab())
+    spring = plates.increment_stiffness(fields)
+    inside = plates.overlap(fields) > 0
+    gx, gy = fields.grad_rho
+    slope = 6.0 * fields.rho * (1.0 - fields.rho) * np.hypot(gx, gy)
+    np.testing.assert_allclose(spring[inside], stiffness * slope[inside], rtol=1e-12)
+    assert np.all(spring[~inside] == 0.0) and spring.max() > 0
+    assert not model.mechanics_history_allowed()
+    explicit_plates = SurfacePlates(GRID, HALF - 0.05, EDGE, stiffness, WIDTH)
+    assert explicit_plates.increment_stiffness(fields) is None
+    assert Model(GRID, _cell(), PlaneStrain(), [explicit_plates],
+                 Numerics()).mechanics_history_allowed()
 
 
 def test_pressed_slab_converges_to_the_rigid_plates_as_the_penalty_grows():

@@ -27,6 +27,15 @@ partly inside it: the net suction −ΔP∫h(ρ)∇p dV would then be well below
 With d = 2w the plane where p rises lies inside the cell across the whole
 mouth and the net suction is |ΔP| π R_p² (within 4 %) from the start.
 
+With ``interface_model = "second-order"`` the walls and the suction act at
+the cell's surface ρ = ½ (docs/model.md, "The pipette's surface
+contact"): :class:`~spectralcell.forces.SurfaceObstacle` (a penalty k = α/w
+on the overlap of the surface with the wall's cross-section, with its
+increment spring) and :class:`~spectralcell.forces.SurfaceSuction` (the
+traction −ΔP n on the surface in the lumen, |ΔP| π R_p² without a diffuse
+seal); the bead keeps its spring. Those walls exert nothing before the
+suction: the relax stage ends by the equilibrium test's speed floor.
+
 Protocol: ``relax`` (against the walls, ΔP = 0, to equilibrium), then
 ``aspirate`` (:class:`~spectralcell.protocols.SetPressure` to ΔP =
 −``pressure_ratio`` · E_C, for ``during_time`` s: the "during" snapshot) and
@@ -41,7 +50,12 @@ Measurement: the aspiration length L_p is the height of the tip of the ρ =
 highest z where the column profile (the mean of the two columns at r = ±Δr/2,
 second-order accurate on the axis) falls through ½, interpolated linearly in
 artanh(2ρ − 1) (exact for a tanh interface: see :func:`aspiration_length`).
-ΔL_p = L_p(end of aspiration) − L_p(end of relax). Theret's law for a
+ΔL_p = L_p(end of aspiration) − L_p(end of relax). The same increase read
+from the material, ``aspiration_material_increase``: how far the material
+that was the relaxed tip has moved (the z with z − u_z(z) = X, X its
+reference height, :func:`tip_reference_height`), the pole displacement a
+sharp small-strain solution reports; the contour, carried with ∂t u, runs
+ahead of it where the tongue is strained. Theret's law for a
 half-space (Theret, Levesque, Sato, Nerem & Wheeler, J. Biomech. Eng. 110,
 190–199, 1988) gives E = (3ζ/2π) |ΔP| R_p / L_p with the wall factor ζ ≈
 2.0–2.1; ``effective_modulus`` applies it with ΔL_p and ζ = ``wall_factor``.
@@ -60,7 +74,7 @@ import numpy as np
 import xarray as xr
 
 from .. import diagnostics, io, shapes
-from ..forces import BeadAdhesion, Obstacle, Suction
+from ..forces import BeadAdhesion, Obstacle, Suction, SurfaceObstacle, SurfaceSuction
 from ..geometry import make_geometry
 from ..grid import Grid
 from ..params import Cell
@@ -120,9 +134,15 @@ PARAMETERS = table(
     # solves to the usual 3·10⁻² leave a noise at the level of its 3·10⁻⁵,
     # which rejected 1 795 of 2 769 steps at 128²; to 10⁻³, 9, and the run is
     # 1.7 times faster (ΔL_p within 0.04 %)
+    # the speed floor: the second-order model's walls exert nothing before
+    # the suction, so the relax stage has no drive (its relative residual
+    # would never settle); with the seed's walls the drive is larger
     *numerics_parameters(1e-3, "relative force residual that ends the relax and the "
                                "aspiration", error_tolerance=3e-5, cg_tolerance=1e-3,
-                         dt=0.01),
+                         dt=0.01, speed_floor=0.1,
+                         speed_floor_doc="the equilibrium test's drive is at least ξ × this: "
+                                         "a stage without forces ends once the cell moves "
+                                         "slower than equilibrium_tolerance × this"),
 )
 
 
@@ -209,19 +229,37 @@ def _cell(p) -> Cell:
     return cell_from(p, active_stress=0.0, thickness=1.0)
 
 
+#: k = CONTACT_SCALE α/w of the ``"second-order"`` model's walls (as the plates')
+CONTACT_SCALE = 1.0
+#: the edge of the ``"second-order"`` suction's lumen p(x_s), in interface widths
+SUCTION_EDGE = 0.25
+
+
 def _forces(parts):
     """The pipette's walls, the suction in its lumen (off until the
-    aspiration) and the bead's spring."""
+    aspiration) and the bead's spring: the seed's excluded-volume walls and
+    grid lumen, or with the ``"second-order"`` interface model the contact
+    and the suction at the cell's surface
+    (:class:`~spectralcell.forces.SurfaceObstacle`, k = α/w, and
+    :class:`~spectralcell.forces.SurfaceSuction`)."""
     p, grid, facts, saturation = parts.parameters, parts.grid, parts.facts, parts.cell.saturation
     radius, mouth, top, edge = (facts["pipette_radius"], facts["mouth_height"],
                                 facts["top_height"], facts["edge"])
-    walls = Obstacle(shapes.pipette_walls(grid, radius, p["wall_thickness"], mouth, top, edge),
-                     p["excluded_volume"], saturation,
-                     description={"pipette_radius": radius, "mouth_height": mouth,
-                                  "top_height": top, "wall_thickness": p["wall_thickness"]})
-    lumen_bottom = mouth - p["lumen_depth"] * p["interface_width"]
-    suction = Suction(shapes.pipette_lumen(grid, radius, lumen_bottom, top, edge), 0.0,
-                      saturation)
+    width = p["interface_width"]
+    wall_field = shapes.pipette_walls(grid, radius, p["wall_thickness"], mouth, top, edge)
+    description = {"pipette_radius": radius, "mouth_height": mouth, "top_height": top,
+                   "wall_thickness": p["wall_thickness"]}
+    lumen_bottom = mouth - p["lumen_depth"] * width
+    lumen = shapes.pipette_lumen(grid, radius, lumen_bottom, top, edge)
+    if parts.cell.interface_model == "second-order":
+        walls = SurfaceObstacle(
+            wall_field, shapes.pipette_wall_distance(radius, p["wall_thickness"], mouth, top),
+            CONTACT_SCALE * p["excluded_volume"] / width, width, description=description)
+        suction = SurfaceSuction(lumen, shapes.pipette_lumen_distance(radius, lumen_bottom, top),
+                                 width, SUCTION_EDGE * width)
+    else:
+        walls = Obstacle(wall_field, p["excluded_volume"], saturation, description=description)
+        suction = Suction(lumen, 0.0, saturation)
     bead = BeadAdhesion(shapes.disk(grid, p["bead_radius"], edge,
                                     center=(0.0, facts["bead_center"])),
                         p["bead_adhesion"], grid,
@@ -270,6 +308,11 @@ def _diagnostics(parts) -> Diagnostics:
     table.add("aspiration_length", lambda s: aspiration_length(s.rho, grid, mouth, column),
               "µm", "aspiration length L_p: height of the tip of the ρ = ½ contour on the "
                     "axis above the pipette's mouth z_m")
+    table.add("tip_reference_height",
+              lambda s: tip_reference_height(s.rho, s.displacement, grid, mouth, column),
+              "µm", "reference height X − z_m of the material at the tip of the ρ = ½ "
+                    "contour on the axis (X = z_tip − u_z(z_tip), u the displacement of the "
+                    "material now at z), above the pipette's mouth")
     table.add("suction_force", lambda s: float(suction.total(interface(s), weight)[1]),
               "nN", "axial force of the suction on the cell ∫F_p,z dV")
     table.add("wall_force", lambda s: float(walls.reaction(interface(s), weight)[1]),
@@ -325,6 +368,42 @@ def aspiration_length(rho, grid, mouth_height, column=None):
     return tip_height(grid.y, profile) - mouth_height
 
 
+def _axis_profile(field, column):
+    """The mean of the two columns at r = ±Δr/2 (the axis, second order)."""
+    return 0.5 * (field[:, column - 1] + field[:, column])
+
+
+def tip_reference_height(rho, displacement, grid, mouth_height, column=None):
+    """X − z_m (µm): the reference height X = z_tip − u_z(z_tip) of the
+    material at the tip of the ρ = ½ contour on the axis (u is the
+    displacement of the material now at z, so that material came from
+    X); NaN without a tip."""
+    j = grid.shape[1] // 2 if column is None else column
+    tip = tip_height(grid.y, _axis_profile(rho, j))
+    if not math.isfinite(tip):
+        return float("nan")
+    return tip - float(np.interp(tip, grid.y, _axis_profile(displacement[1], j))) - mouth_height
+
+
+def material_tip_increase(displacement, grid, mouth_height, reference, start, column=None):
+    """How far (µm) the material whose reference height above the mouth is
+    ``reference`` (:func:`tip_reference_height` of the relaxed tip) has
+    moved along the axis from ``start`` (its height above the mouth then):
+    the z with z − u_z(z) = X on the axis of ``displacement``, searched
+    from 2 µm below ``start`` up, minus ``start``; NaN if it is not found."""
+    j = grid.shape[1] // 2 if column is None else column
+    z = grid.y
+    material = z - _axis_profile(displacement[1], j)
+    target = reference + mouth_height
+    above = np.nonzero(z >= start + mouth_height - 2.0)[0]
+    crossing = above[:-1][(material[above[:-1]] <= target) & (material[above[1:]] > target)]
+    if not crossing.size or not math.isfinite(target):
+        return float("nan")
+    i = crossing[0]
+    t = (target - material[i]) / (material[i + 1] - material[i])
+    return float(z[i] + t * (z[i + 1] - z[i])) - mouth_height - start
+
+
 def tip_height(coordinate, profile, level=0.5):
     """Highest position where ``profile`` falls through ``level`` (µm), by
     linear interpolation of artanh(2ρ − 1) between the bracketing points
@@ -358,6 +437,11 @@ def postprocess(run: Run, state, history, elapsed) -> xr.Dataset:
     final = (aspiration_length(state.rho, run.model.grid, geometry["mouth_height"])
              if stage.size else float("nan"))
     increase = final - initial
+    references = np.asarray(history.diagnostics.get("tip_reference_height", []), dtype=float)
+    material = (material_tip_increase(state.displacement, run.model.grid,
+                                      geometry["mouth_height"], float(references[relaxed[-1]]),
+                                      initial)
+                if relaxed.size and references.size else float("nan"))
     pressure = abs(geometry["pressure"])
     radius = geometry["pipette_radius"]
     zeta = p["wall_factor"]
@@ -384,6 +468,12 @@ def postprocess(run: Run, state, history, elapsed) -> xr.Dataset:
                                                        "the aspiration"),
         "aspiration_length_increase": (increase, "µm", "ΔL_p: increase of the aspiration "
                                                        "length under the suction"),
+        "aspiration_material_increase": (
+            material, "µm", "ΔL_p read from the material: how far the material at the tip of "
+                            "the relaxed cell has moved along the axis (where z − u_z(z) is its "
+                            "reference height), the pole displacement of a sharp small-strain "
+                            "solution; the ρ = ½ contour, carried with ∂t u, runs ahead of it "
+                            "where the tongue is strained"),
         "effective_modulus": (effective, "kPa",
                               f"Theret's E_eff = (3ζ/2π)|ΔP| R_p/ΔL_p with ζ = {zeta:g} "
                               "(NaN without suction)"),
@@ -534,7 +624,7 @@ SPEC = SetupSpec(
     postprocess=postprocess, title=_title,
     stage_long_name="protocol stage: 0 relax, 1 aspirate (until the 'during' snapshot), 2 "
                     "aspirate to equilibrium (without the 'during' snapshot: 1 aspirate)",
-    figure=figure,
+    figure=figure, interface_models=("seed", "second-order"),
     # a quick look spends most of its time resolving the transient's time
     # error: looser tolerances take 796 steps instead of 2688 at grid 128 and
     # move the aspiration length by 0.3 % (docs/quick-look.md)

@@ -42,8 +42,11 @@ overlap of the cell's ρ = ½ surface with each face (α = 6 kPa, w = 0.5 µm:
 k = 12 kPa/µm), beside the second-order model's suppression and moduli.
 That contact exerts nothing before the faces reach the surface, so its
 compression steps start at the first face position inside the cell's
-initial surface; it is explicit in ρ and limits the time step to
-1.5 ξw/(0.75k) (3.3·10⁻⁴ s at the defaults).
+initial surface; it is read from ρ, which a step moves after the
+mechanics, and its increment spring k|∇h(ρ)| in the implicit operator
+(:meth:`~spectralcell.forces.SurfacePlates.increment_stiffness`) keeps that
+lag stable at any step (without it the step is limited to 1.5 ξw/(0.75k),
+3.3·10⁻⁴ s at the defaults).
 
 The source's readings (docs/model.md, "The source's readings"), on the
 same ``compression`` dimension: ``plate_force_seed``, its compression force
@@ -191,14 +194,16 @@ def forces(parts):
     """The plates (and the cortical tension when ``surface_tension`` > 0):
     the excluded-volume plates of the seed model, or with the
     ``"second-order"`` interface model the contact at the cell's surface
-    (:class:`~spectralcell.forces.SurfacePlates`, k = α/w)."""
+    (:class:`~spectralcell.forces.SurfacePlates`, k = α/w, with its
+    increment spring)."""
     p, cell_ = parts.parameters, parts.cell
     edge = shapes.edge_width(p["interface_width"], OBSTACLE_DIFFUSION, cell_.diffusion)
     start = parts.facts["plate_start"]
     if cell_.interface_model == "second-order":
         width = p["interface_width"]
         terms = [SurfacePlates(parts.grid, start, edge,
-                               CONTACT_SCALE * p["excluded_volume"] / width, width)]
+                               CONTACT_SCALE * p["excluded_volume"] / width, width,
+                               implicit=True)]
     else:
         terms = [Plates(parts.grid, start, edge, p["excluded_volume"], cell_.saturation)]
     if p["surface_tension"] > 0:

@@ -27,6 +27,9 @@ VARIABLES: dict[str, str] = {
     # set-up 6's relaxation: the energy identity E_ε + E_γ + D = E_0
     "initial_elastic_energy": "issue 19",
     "elastic_energy_balance_error": "issue 19",
+    # set-up 7: ΔL_p read from the material (docs/validation.md, set-up 7)
+    "tip_reference_height": "issue 19",
+    "aspiration_material_increase": "issue 19",
 }
 
 #: parameter path in the ``parameters`` attribute (``"numerics.discretisation"``)
