@@ -371,6 +371,16 @@ def surface_points(fields, interface_width, gradient_floor=1e-12):
     return x - offset * gx, y - offset * gy
 
 
+def _surface_contact(term, stiffness, interface_width, implicit, gradient_floor):
+    """The checked settings of a surface contact: k (``strength``), w, the
+    increment spring's switch and the regularisation of |∇ρ|²."""
+    term.implicit = bool(implicit)
+    term.strength = check_number("contact_stiffness", stiffness, "kPa/µm", 0.0, low_open=True)
+    term.interface_width = check_number("interface_width", interface_width, "µm", 0.0,
+                                        low_open=True)
+    term.gradient_floor = gradient_floor
+
+
 def _contact_spring(overlap, fields, stiffness):
     """k|∇h(ρ)| where ``overlap`` > 0, else 0: the surface contact's
     stiffness per volume against the normal motion of the surface."""
@@ -426,12 +436,7 @@ class SurfacePlates(Plates):
     def __init__(self, grid, half_gap, edge_width, stiffness, interface_width,
                  gradient_floor=1e-12, implicit=False):
         super().__init__(grid, half_gap, edge_width, 1.0)
-        self.implicit = bool(implicit)
-        self.strength = check_number("contact_stiffness", stiffness, "kPa/µm", 0.0,
-                                     low_open=True)
-        self.interface_width = check_number("interface_width", interface_width, "µm", 0.0,
-                                            low_open=True)
-        self.gradient_floor = gradient_floor
+        _surface_contact(self, stiffness, interface_width, implicit, gradient_floor)
         self._side = np.where(grid.coordinates[1] >= 0.0, 1.0, -1.0)
 
     def overlap(self, fields):
@@ -518,7 +523,7 @@ class SurfaceObstacle(Obstacle):
     description : dict, optional
         Saved with the results.
     implicit : bool
-        The increment spring, as :class:`SurfacePlates` (default on).
+        The increment spring, as :class:`SurfacePlates`.
     gradient_floor : float
         Regularisation of |∇ρ|² in n, 1/µm².
     """
@@ -526,15 +531,10 @@ class SurfaceObstacle(Obstacle):
     name = "surface_obstacle"
 
     def __init__(self, field, distance, stiffness, interface_width, description=None,
-                 implicit=True, gradient_floor=1e-12):
+                 implicit=False, gradient_floor=1e-12):
         super().__init__(field, 1.0, description=description)
-        self.implicit = bool(implicit)
-        self.strength = check_number("contact_stiffness", stiffness, "kPa/µm", 0.0,
-                                     low_open=True)
-        self.interface_width = check_number("interface_width", interface_width, "µm", 0.0,
-                                            low_open=True)
+        _surface_contact(self, stiffness, interface_width, implicit, gradient_floor)
         self.distance = distance
-        self.gradient_floor = gradient_floor
 
     def overlap(self, fields):
         """D(x_s), µm: how far the cell's surface point nearest to each grid

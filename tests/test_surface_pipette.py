@@ -74,7 +74,7 @@ def test_on_a_flat_face_the_obstacle_is_the_plates(overlap):
     def face(x, y):
         return y - (HALF - overlap), np.zeros_like(x), np.ones_like(y)
 
-    obstacle = SurfaceObstacle(np.zeros(GRID.shape), face, stiffness, WIDTH)
+    obstacle = SurfaceObstacle(np.zeros(GRID.shape), face, stiffness, WIDTH, implicit=True)
     plates = SurfacePlates(GRID, HALF - overlap, 0.35, stiffness, WIDTH)
     model = Model(GRID, _cell(), PlaneStrain(), [obstacle], Numerics())
     fields = model.interface_fields(shapes.tanh_profile(HALF - np.abs(GRID.coordinates[1]),
@@ -105,7 +105,7 @@ def _pipette_case(width=1.0, grid_size=96, lift=0.3):
     rho = shapes.disk(grid, radius, width, center=(0.0, lift))
     distance = shapes.pipette_wall_distance(inner, thickness, mouth, 14.0)
     walls = SurfaceObstacle(shapes.pipette_walls(grid, inner, thickness, mouth, 14.0, 0.4),
-                            distance, 6.0 / width, width)
+                            distance, 6.0 / width, width, implicit=True)
     model = Model(grid, _cell(width), Axisymmetric(), [walls], Numerics())
     return grid, model, walls, model.interface_fields(rho), (radius, inner, thickness, mouth,
                                                              lift)
@@ -207,9 +207,31 @@ SMALL = dict(grid=80, domain_size=40.0, cell_radius=10.0, interface_width=1.0,
 
 @pytest.fixture(scope="module")
 def aspirated():
-    """|ΔP|/E_C = 0.2 on the small homogeneous cell, second-order model."""
-    run = sc.setups.micropipette(**SMALL, pressure_ratio=0.2, interface_model="second-order")
+    """|ΔP|/E_C = 0.2 on the small homogeneous cell, second-order model,
+    the undamped transport (with it the walls' increment spring)."""
+    run = sc.setups.micropipette(**SMALL, pressure_ratio=0.2, interface_model="second-order",
+                                 phase_advection="exact")
     return run, run.execute(progress=False)
+
+
+def test_the_increment_spring_comes_with_the_undamped_transport():
+    """The set-ups give the surface contacts their increment spring with
+    phase_advection = "exact" only (with the damped transport the long
+    steps would move the equilibrium): explicit walls and plates, with
+    their step limit, otherwise."""
+    from spectralcell.forces import SurfacePlates
+
+    for advection, implicit in (("damped", False), ("exact", True)):
+        pipette = sc.setups.micropipette(**SMALL, interface_model="second-order",
+                                         phase_advection=advection)
+        walls = [t for t in pipette.model.forces if isinstance(t, SurfaceObstacle)]
+        plates = sc.setups.plate_compression(grid=64, interface_model="second-order",
+                                             phase_advection=advection)
+        surface = [t for t in plates.model.forces if isinstance(t, SurfacePlates)]
+        assert len(walls) == len(surface) == 1
+        assert walls[0].implicit is implicit and surface[0].implicit is implicit
+        assert math.isinf(pipette.model.step_limit()) is implicit
+        assert pipette.model.mechanics_history_allowed() is not implicit
 
 
 def test_second_order_pipette_holds_the_surface_at_the_walls(aspirated):
@@ -281,7 +303,7 @@ def test_material_reading_follows_the_material_not_the_contour():
 
 def test_the_contour_runs_ahead_of_the_material_by_the_transport(aspirated):
     """The second-order set-up's two readings at |ΔP|/E_C = 0.2 on the small
-    cell: both positive and within 10 % of each other (0.957 and 0.987 µm
+    cell: both positive and within 10 % of each other (0.996 and 0.980 µm
     measured: the contour's lead over the material grows with the
     tongue's strain, +0.30 µm at the reference 256², |ΔP|/E_C = 0.5), and
     the tip's reference height is recorded at every step."""

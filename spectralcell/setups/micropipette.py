@@ -30,8 +30,9 @@ mouth and the net suction is |ΔP| π R_p² (within 4 %) from the start.
 With ``interface_model = "second-order"`` the walls and the suction act at
 the cell's surface ρ = ½ (docs/model.md, "The pipette's surface
 contact"): :class:`~spectralcell.forces.SurfaceObstacle` (a penalty k = α/w
-on the overlap of the surface with the wall's cross-section, with its
-increment spring) and :class:`~spectralcell.forces.SurfaceSuction` (the
+on the overlap of the surface with the wall's cross-section; with
+``phase_advection = "exact"`` its increment spring lifts its step limit)
+and :class:`~spectralcell.forces.SurfaceSuction` (the
 traction −ΔP n on the surface in the lumen, |ΔP| π R_p² without a diffuse
 seal); the bead keeps its spring. Those walls exert nothing before the
 suction: the relax stage ends by the equilibrium test's speed floor.
@@ -82,7 +83,8 @@ from ..protocols import SetPressure, Stage
 from ..runner import Run, complete_dataset, time_coordinate
 from ..series import Diagnostics
 from .spec import (Parameter, SetupSpec, add_cell_diagnostics, cell_from, check_interface_width,
-                   field_parameter, material_parameters, numerics_parameters, table)
+                   field_parameter, increment_spring, material_parameters, numerics_parameters,
+                   table)
 
 NAME = "micropipette"
 
@@ -240,8 +242,10 @@ def _forces(parts):
     aspiration) and the bead's spring: the seed's excluded-volume walls and
     grid lumen, or with the ``"second-order"`` interface model the contact
     and the suction at the cell's surface
-    (:class:`~spectralcell.forces.SurfaceObstacle`, k = α/w, and
-    :class:`~spectralcell.forces.SurfaceSuction`)."""
+    (:class:`~spectralcell.forces.SurfaceObstacle`, k = α/w, with its
+    increment spring where
+    :func:`~spectralcell.setups.spec.increment_spring` says,
+    and :class:`~spectralcell.forces.SurfaceSuction`)."""
     p, grid, facts, saturation = parts.parameters, parts.grid, parts.facts, parts.cell.saturation
     radius, mouth, top, edge = (facts["pipette_radius"], facts["mouth_height"],
                                 facts["top_height"], facts["edge"])
@@ -254,7 +258,8 @@ def _forces(parts):
     if parts.cell.interface_model == "second-order":
         walls = SurfaceObstacle(
             wall_field, shapes.pipette_wall_distance(radius, p["wall_thickness"], mouth, top),
-            CONTACT_SCALE * p["excluded_volume"] / width, width, description=description)
+            CONTACT_SCALE * p["excluded_volume"] / width, width, description=description,
+            implicit=increment_spring(p))
         suction = SurfaceSuction(lumen, shapes.pipette_lumen_distance(radius, lumen_bottom, top),
                                  width, SUCTION_EDGE * width)
     else:

@@ -43,10 +43,13 @@ k = 12 kPa/µm), beside the second-order model's suppression and moduli.
 That contact exerts nothing before the faces reach the surface, so its
 compression steps start at the first face position inside the cell's
 initial surface; it is read from ρ, which a step moves after the
-mechanics, and its increment spring k|∇h(ρ)| in the implicit operator
-(:meth:`~spectralcell.forces.SurfacePlates.increment_stiffness`) keeps that
-lag stable at any step (without it the step is limited to 1.5 ξw/(0.75k),
-3.3·10⁻⁴ s at the defaults).
+mechanics, and limits the step to 1.5 ξw/(0.75k) (3.3·10⁻⁴ s at the
+defaults). With ``phase_advection = "exact"`` its increment spring
+k|∇h(ρ)| in the implicit operator
+(:meth:`~spectralcell.forces.SurfacePlates.increment_stiffness`) lifts that
+limit (about ten times fewer steps at 256²); with the damped transport the
+longer steps would move the equilibrium
+(:func:`~spectralcell.setups.spec.increment_spring`).
 
 The source's readings (docs/model.md, "The source's readings"), on the
 same ``compression`` dimension: ``plate_force_seed``, its compression force
@@ -73,7 +76,8 @@ from ..protocols import Stage, quasi_static_stages
 from ..runner import Run, complete_dataset, time_coordinate
 from ..series import Diagnostics
 from .spec import (Parameter, SetupSpec, add_cell_diagnostics, cell_from, check_interface_width,
-                   field_parameter, material_parameters, numerics_parameters, table)
+                   field_parameter, increment_spring, material_parameters, numerics_parameters,
+                   table)
 
 NAME = "plate-compression"
 
@@ -195,7 +199,7 @@ def forces(parts):
     the excluded-volume plates of the seed model, or with the
     ``"second-order"`` interface model the contact at the cell's surface
     (:class:`~spectralcell.forces.SurfacePlates`, k = α/w, with its
-    increment spring)."""
+    increment spring where :func:`~spectralcell.setups.spec.increment_spring` says)."""
     p, cell_ = parts.parameters, parts.cell
     edge = shapes.edge_width(p["interface_width"], OBSTACLE_DIFFUSION, cell_.diffusion)
     start = parts.facts["plate_start"]
@@ -203,7 +207,7 @@ def forces(parts):
         width = p["interface_width"]
         terms = [SurfacePlates(parts.grid, start, edge,
                                CONTACT_SCALE * p["excluded_volume"] / width, width,
-                               implicit=True)]
+                               implicit=increment_spring(p))]
     else:
         terms = [Plates(parts.grid, start, edge, p["excluded_volume"], cell_.saturation)]
     if p["surface_tension"] > 0:

@@ -147,6 +147,16 @@ def numerics_parameters(equilibrium_tolerance: float, tolerance_doc: str,
     return tuple(field_parameter(Numerics, name, **defaults.get(name, {})) for name in names)
 
 
+def increment_spring(p) -> bool:
+    """Whether the surface contact takes its increment spring: with the
+    undamped transport (``phase_advection = "exact"``) only. The spring
+    lifts the contact's step limit, and with the damped transport the
+    longer steps move the equilibrium (the sphere's E_eff at 256², w = 0.5
+    µm: 1.208 against 1.182 with the limited steps; docs/model.md, "The
+    contact's increment spring")."""
+    return p["phase_advection"] == "exact"
+
+
 def material_parameters(geometry: str = "plane-stress", **overrides) -> tuple:
     """The material parameters of a set-up: E_C (``cytoplasm_modulus``,
     :class:`~spectralcell.params.Material`'s Young's modulus), ν of both
