@@ -6,7 +6,7 @@ interface models, against the sharp finite-element reference
 The seed model holds the cell with the excluded-volume walls on its tail
 and sucks with the grid lumen (its diffuse seal); the second-order model
 with the contact and the suction at the cell's surface
-(``forces.SurfaceObstacle``, k = α/w, and ``forces.SurfaceSuction``;
+(``forces.SurfaceObstacle``, k = 8α/w, and ``forces.SurfaceSuction``;
 docs/model.md, "The pipette's surface contact"). Each width runs on its
 own grid (w/Δx = 2 throughout: w = 1, 0.5, 0.25 µm at 128², 256², 512² over
 64 µm), with fixed steps (``error_tolerance = 0``: the equilibrium, not
@@ -80,7 +80,7 @@ def run_case(model, width, grid, args):
            "suction_force": float(ds["suction_force"][-1]),
            "wall_force": float(ds["wall_force"][-1]),
            "converged": bool(int(ds["aspiration_converged"])),
-           "steps": int(ds.sizes["time"]), "wall_s": wall}
+           "steps": int(ds["steps"]), "wall_s": wall}
     logger.info("%s: ΔL_p = %.4f µm (material %.4f, lead %.4f), %d steps", name,
                 row["increase"], material, lead, row["steps"])
     return row

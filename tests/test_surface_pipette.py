@@ -218,7 +218,7 @@ def test_the_increment_spring_comes_with_the_undamped_transport():
     """The set-ups give the surface contacts their increment spring with
     phase_advection = "exact" only (with the damped transport the long
     steps would move the equilibrium): explicit walls and plates, with
-    their step limit, otherwise."""
+    their step limit, otherwise. The walls' penalty is 8 α/w."""
     from spectralcell.forces import SurfacePlates
 
     for advection, implicit in (("damped", False), ("exact", True)):
@@ -230,6 +230,10 @@ def test_the_increment_spring_comes_with_the_undamped_transport():
         surface = [t for t in plates.model.forces if isinstance(t, SurfacePlates)]
         assert len(walls) == len(surface) == 1
         assert walls[0].implicit is implicit and surface[0].implicit is implicit
+        # the pipette's penalty is 8 α/w (the rim's rigid limit), the plates' α/w
+        assert walls[0].strength == pytest.approx(8 * 6.0 / SMALL["interface_width"])
+        assert surface[0].strength == pytest.approx(
+            6.0 / plates.parameters["interface_width"])
         assert math.isinf(pipette.model.step_limit()) is implicit
         assert pipette.model.mechanics_history_allowed() is not implicit
 
@@ -237,11 +241,11 @@ def test_the_increment_spring_comes_with_the_undamped_transport():
 def test_second_order_pipette_holds_the_surface_at_the_walls(aspirated):
     """The second-order set-up builds the surface walls and suction, reaches
     equilibrium, and at equilibrium: the suction is |ΔP| π R_p² within 3 %
-    (1.6 % here, 0.9 % and 0.3 % at the set-up's 128² and 256²: no diffuse
+    (1.9 % here, under 1 % at the set-up's 128² and 256²: no diffuse
     seal needed), the walls and the bead carry it (the walls most of it),
     the cell's surface sits in the walls by the penalty's overlap d = p/k
-    only (below ¼ w; 0.17 w at the rim, where the corner concentrates the
-    pressure to about k·0.17 w = 1 kPa), and the tongue's surface stays
+    only (below ¼ w; 0.085 w at the rim, where the corner concentrates the
+    pressure to about k·0.085 w = 4 kPa), and the tongue's surface stays
     inside the lumen (its ρ = ½ radius below R_p + 0.1 w)."""
     run, ds = aspirated
     kinds = {type(term).__name__ for term in run.model.forces}
@@ -303,7 +307,7 @@ def test_material_reading_follows_the_material_not_the_contour():
 
 def test_the_contour_runs_ahead_of_the_material_by_the_transport(aspirated):
     """The second-order set-up's two readings at |ΔP|/E_C = 0.2 on the small
-    cell: both positive and within 10 % of each other (0.996 and 0.980 µm
+    cell: both positive and within 10 % of each other (1.239 and 1.234 µm
     measured: the contour's lead over the material grows with the
     tongue's strain, +0.30 µm at the reference 256², |ΔP|/E_C = 0.5), and
     the tip's reference height is recorded at every step."""

@@ -29,7 +29,7 @@ mouth and the net suction is |ΔP| π R_p² (within 4 %) from the start.
 
 With ``interface_model = "second-order"`` the walls and the suction act at
 the cell's surface ρ = ½ (docs/model.md, "The pipette's surface
-contact"): :class:`~spectralcell.forces.SurfaceObstacle` (a penalty k = α/w
+contact"): :class:`~spectralcell.forces.SurfaceObstacle` (a penalty k = 8α/w
 on the overlap of the surface with the wall's cross-section; with
 ``phase_advection = "exact"`` its increment spring lifts its step limit)
 and :class:`~spectralcell.forces.SurfaceSuction` (the
@@ -231,8 +231,11 @@ def _cell(p) -> Cell:
     return cell_from(p, active_stress=0.0, thickness=1.0)
 
 
-#: k = CONTACT_SCALE α/w of the ``"second-order"`` model's walls (as the plates')
-CONTACT_SCALE = 1.0
+#: k = CONTACT_SCALE α/w of the ``"second-order"`` model's walls: eight times
+#: the plates' (at α/w the rim yields and ΔL_p is 14 % above its rigid limit
+#: at 128², w = 1 µm; at 8 α/w within 0.5 %: docs/validation.md, set-up 7,
+#: "the width study")
+CONTACT_SCALE = 8.0
 #: the edge of the ``"second-order"`` suction's lumen p(x_s), in interface widths
 SUCTION_EDGE = 0.25
 
@@ -242,7 +245,7 @@ def _forces(parts):
     aspiration) and the bead's spring: the seed's excluded-volume walls and
     grid lumen, or with the ``"second-order"`` interface model the contact
     and the suction at the cell's surface
-    (:class:`~spectralcell.forces.SurfaceObstacle`, k = α/w, with its
+    (:class:`~spectralcell.forces.SurfaceObstacle`, k = 8α/w, with its
     increment spring where
     :func:`~spectralcell.setups.spec.increment_spring` says,
     and :class:`~spectralcell.forces.SurfaceSuction`)."""
