@@ -219,8 +219,6 @@ def test_the_increment_spring_comes_with_the_undamped_transport():
     phase_advection = "exact" only (with the damped transport the long
     steps would move the equilibrium): explicit walls and plates, with
     their step limit, otherwise. The walls' penalty is 8 α/w."""
-    from spectralcell.forces import SurfacePlates
-
     for advection, implicit in (("damped", False), ("exact", True)):
         pipette = sc.setups.micropipette(**SMALL, interface_model="second-order",
                                          phase_advection=advection)
