@@ -41,7 +41,7 @@ import time
 import spectralcell as sc
 from _reuse import add_common_arguments, finish_arguments, sweep_point
 from spectralcell.plot import _pyplot
-from spectralcell.setups.micropipette import pipette_map
+from spectralcell.setups.pipette_figures import pipette_map
 
 logger = logging.getLogger("micropipette")
 

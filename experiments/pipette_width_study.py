@@ -6,7 +6,7 @@ interface models, against the sharp finite-element reference
 The seed model holds the cell with the excluded-volume walls on its tail
 and sucks with the grid lumen (its diffuse seal); the second-order model
 with the contact and the suction at the cell's surface
-(``forces.SurfaceObstacle``, k = 8α/w, and ``forces.SurfaceSuction``;
+(``contacts.SurfaceObstacle``, k = 8α/w, and ``contacts.SurfaceSuction``;
 docs/model.md, "The pipette's surface contact"). Each width runs on its
 own grid (w/Δx = 2 throughout: w = 1, 0.5, 0.25 µm at 128², 256², 512² over
 64 µm), with fixed steps (``error_tolerance = 0``: the equilibrium, not

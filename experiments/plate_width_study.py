@@ -4,7 +4,7 @@ interface widths, for both interface models, against the sharp
 finite-element reference (docs/sharp-reference.md).
 
 The seed model pushes with the excluded-volume plates on the cell's tail;
-the second-order model with the surface contact (``forces.SurfacePlates``,
+the second-order model with the surface contact (``contacts.SurfacePlates``,
 k = α/w) and its own suppression and moduli (docs/model.md, "The
 second-order interface model", "Obstacles, plates and cortical tension").
 Each width runs on its own grid (by default w/Δx = 2.56 throughout:

@@ -1,4 +1,4 @@
-"""The plates' surface contact (forces.SurfacePlates) of the "second-order"
+"""The plates' surface contact (contacts.SurfacePlates) of the "second-order"
 interface model, against the seed's excluded-volume plates
 (docs/model.md, "Obstacles, plates and cortical tension").
 
@@ -17,7 +17,8 @@ import numpy as np
 import pytest
 
 from spectralcell import shapes
-from spectralcell.forces import Plates, SurfacePlates, surface_offset
+from spectralcell.contacts import SurfacePlates, surface_offset
+from spectralcell.forces import Plates
 from spectralcell.geometry import PlaneStrain
 from spectralcell.grid import Grid
 from spectralcell.model import Model

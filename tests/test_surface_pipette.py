@@ -1,5 +1,5 @@
 """The pipette's surface contact and suction of the "second-order" interface
-model (forces.SurfaceObstacle, forces.SurfaceSuction, the increment spring;
+model (contacts.SurfaceObstacle, contacts.SurfaceSuction, the increment spring;
 docs/model.md, "The pipette's surface contact").
 
 Known answers: on a flat face the obstacle's force is the plates' (the
@@ -19,8 +19,8 @@ import pytest
 
 import spectralcell as sc
 from spectralcell import shapes
-from spectralcell.forces import (SurfaceObstacle, SurfacePlates, SurfaceSuction,
-                                 interface_gradient, surface_points)
+from spectralcell.contacts import SurfaceObstacle, SurfacePlates, SurfaceSuction, surface_points
+from spectralcell.forces import interface_gradient
 from spectralcell.geometry import Axisymmetric, PlaneStrain
 from spectralcell.grid import Grid
 from spectralcell.model import Model

@@ -37,7 +37,7 @@ Interface models (docs/model.md, "Obstacles, plates and cortical
 tension"): with ``interface_model = "seed"`` (the default) the plates push
 with the excluded-volume force α ρ φ_o² ∇h(ρ)/f on the cell's tail; with
 ``"second-order"`` with the surface contact
-(:class:`~spectralcell.forces.SurfacePlates`), a penalty k = α/w on the
+(:class:`~spectralcell.contacts.SurfacePlates`), a penalty k = α/w on the
 overlap of the cell's ρ = ½ surface with each face (α = 6 kPa, w = 0.5 µm:
 k = 12 kPa/µm), beside the second-order model's suppression and moduli.
 That contact exerts nothing before the faces reach the surface, so its
@@ -46,7 +46,7 @@ initial surface; it is read from ρ, which a step moves after the
 mechanics, and limits the step to 1.5 ξw/(0.75k) (3.3·10⁻⁴ s at the
 defaults). With ``phase_advection = "exact"`` its increment spring
 k|∇h(ρ)| in the implicit operator
-(:meth:`~spectralcell.forces.SurfacePlates.increment_stiffness`) lifts that
+(:meth:`~spectralcell.contacts.SurfacePlates.increment_stiffness`) lifts that
 limit (about ten times fewer steps at 256²); with the damped transport the
 longer steps would move the equilibrium
 (:func:`~spectralcell.setups.spec.increment_spring`).
@@ -68,7 +68,8 @@ import xarray as xr
 
 from .. import diagnostics, energetics, io, shapes
 from ..fits import fit_cylinder, fit_hertz
-from ..forces import CorticalTension, Plates, SurfacePlates
+from ..contacts import SurfacePlates
+from ..forces import CorticalTension, Plates
 from ..geometry import make_geometry
 from ..grid import Grid
 from ..params import Cell
@@ -198,7 +199,7 @@ def forces(parts):
     """The plates (and the cortical tension when ``surface_tension`` > 0):
     the excluded-volume plates of the seed model, or with the
     ``"second-order"`` interface model the contact at the cell's surface
-    (:class:`~spectralcell.forces.SurfacePlates`, k = α/w, with its
+    (:class:`~spectralcell.contacts.SurfacePlates`, k = α/w, with its
     increment spring where :func:`~spectralcell.setups.spec.increment_spring` says)."""
     p, cell_ = parts.parameters, parts.cell
     edge = shapes.edge_width(p["interface_width"], OBSTACLE_DIFFUSION, cell_.diffusion)
